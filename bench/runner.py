@@ -1,0 +1,16 @@
+"""Dispatch of ``scancloud bench``."""
+
+from __future__ import annotations
+
+from rich.console import Console
+
+
+def run(console: Console, which: str, quick: bool = False) -> None:
+    from bench import ingest, query
+
+    benches = {"ingest": ingest.main, "query": query.main}
+    names = list(benches) if which == "all" else [which]
+    for name in names:
+        if name not in benches:
+            raise SystemExit(f"unknown benchmark {name!r}; choose from {', '.join(benches)} or all")
+        benches[name](console, quick=quick)

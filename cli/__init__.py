@@ -1,0 +1,1 @@
+"""The ``scancloud`` command line."""

@@ -1,0 +1,152 @@
+"""The ``scancloud`` command line (typer)."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(help="ScanCloud: streaming GPR ScanCloud service.", no_args_is_help=True,
+                  pretty_exceptions_show_locals=False)
+console = Console()
+
+DEFAULT_URL = "http://127.0.0.1:8000"
+UrlOpt = Annotated[str, typer.Option(help="base URL of a running service")]
+DataOpt = Annotated[Path, typer.Option(help="folder of the DuckDB file and raw/")]
+
+
+@app.command()
+def serve(
+    host: Annotated[str, typer.Option()] = "127.0.0.1",
+    port: Annotated[int, typer.Option()] = 8000,
+    data_dir: DataOpt = Path("data"),
+    zenoh_listen: Annotated[str, typer.Option(help="comma-separated Zenoh endpoints")] = "tcp/127.0.0.1:7447",
+    zenoh_connect: Annotated[str, typer.Option(help="comma-separated Zenoh endpoints")] = "",
+) -> None:
+    """Run the service: ingest (Zenoh + HTTP), REST API, the DuckDB store."""
+    from service.main import main
+    from service.settings import ServiceSettings
+
+    main(ServiceSettings(host=host, port=port, data_dir=data_dir,
+                         zenoh_listen=_split(zenoh_listen), zenoh_connect=_split(zenoh_connect)))
+
+
+@app.command()
+def simulate(
+    survey: Annotated[str, typer.Option()] = "demo",
+    cart: Annotated[str, typer.Option()] = "cart-1",
+    medium: Annotated[str, typer.Option(help="dry_sand | wet_sand | pavement | peplinski_soil")] = "dry_sand",
+    rate: Annotated[float, typer.Option(help="A-scans per second")] = 2000.0,
+    frame_traces: Annotated[int, typer.Option(help="A-scans per frame")] = 100,
+    line_spacing_m: Annotated[float, typer.Option()] = 0.1,
+    trace_spacing_m: Annotated[float, typer.Option()] = 0.02,
+    stacks: Annotated[int, typer.Option()] = 4,
+    seed: Annotated[int, typer.Option()] = 0,
+    url: UrlOpt = DEFAULT_URL,
+    zenoh_connect: Annotated[str, typer.Option()] = "tcp/127.0.0.1:7447",
+) -> None:
+    """Run a simulated cart: a lawnmower survey streamed to the service over Zenoh."""
+    from rich.progress import Progress
+
+    from workers.simulator import SimulatorSettings, main
+
+    settings = SimulatorSettings(
+        survey=survey, cart=cart, medium=medium, rate_traces_per_s=rate, frame_traces=frame_traces,
+        line_spacing_m=line_spacing_m, trace_spacing_m=trace_spacing_m, stacks=stacks, seed=seed,
+        service_url=url, zenoh_connect=_split(zenoh_connect),
+    )
+    with Progress(console=console, transient=True) as progress:
+        task = progress.add_task(f"cart {cart} -> survey {survey}", total=None)
+        report = main(settings, lambda sent, total: progress.update(task, completed=sent, total=total))
+    console.print(f"sent {report.traces_sent} A-scans in {report.frames_sent} frames "
+                  f"in {report.elapsed_s:.1f} s ({report.traces_sent / max(report.elapsed_s, 1e-9):,.0f}/s)")
+
+
+@app.command()
+def up(
+    once: Annotated[bool, typer.Option("--once", help="stop after the survey")] = False,
+    port: Annotated[int, typer.Option()] = 8000,
+    zenoh_port: Annotated[int, typer.Option()] = 7447,
+    data_dir: DataOpt = Path("data"),
+    survey: Annotated[str | None, typer.Option(help="survey id (default: a new one)")] = None,
+    medium: Annotated[str, typer.Option()] = "dry_sand",
+    rate: Annotated[float, typer.Option(help="A-scans per second of the cart")] = 2000.0,
+) -> None:
+    """Start everything on loopback (service, simulated cart), stream a survey, summarise."""
+    from cli.up import run_up
+
+    run_up(console, once=once, port=port, zenoh_port=zenoh_port, data_dir=data_dir,
+           survey=survey, medium=medium, rate=rate)
+
+
+@app.command()
+def sql(
+    query: Annotated[str, typer.Argument(help="one SELECT statement")],
+    url: UrlOpt = DEFAULT_URL,
+    data_dir: DataOpt = Path("data"),
+    limit: Annotated[int, typer.Option()] = 50,
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+) -> None:
+    """Run read-only SQL: through the running service, or on the file opened read-only."""
+    from cli.offline import query_file
+    from clients.rest import ApiError, ScanCloudClient
+
+    with ScanCloudClient(url) as api:
+        online = api.ready()
+        try:
+            result = api.query(query, limit=limit) if online else query_file(data_dir, query, limit)
+        except ApiError as exc:
+            console.print(f"[red]{exc.message}[/red]")
+            raise typer.Exit(2) from None
+    if as_json:
+        typer.echo(json.dumps(result.model_dump(), default=str))
+        return
+    table = Table(*result.columns, title=None if online else f"(offline: {data_dir})")
+    for row in result.rows:
+        table.add_row(*(str(v) for v in row))
+    console.print(table)
+    if result.truncated:
+        console.print(f"[yellow]first {limit} rows shown[/yellow]")
+
+
+@app.command()
+def export(
+    survey: Annotated[str, typer.Option(help="survey id")],
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("export"),
+    fmt: Annotated[str, typer.Option("--format", help="parquet")] = "parquet",
+    url: UrlOpt = DEFAULT_URL,
+    data_dir: DataOpt = Path("data"),
+) -> None:
+    """Export a survey's ScanCloud as hive-partitioned Parquet (out/points/survey=<id>/)."""
+    from cli.exporting import export_parquet
+
+    if fmt != "parquet":
+        console.print(f"[red]unknown format {fmt!r}; supported: parquet[/red]")
+        raise typer.Exit(2)
+    path, rows = export_parquet(survey, out, url, data_dir)
+    console.print(f"wrote {rows:,} points to {path}")
+
+
+@app.command()
+def bench(
+    which: Annotated[str, typer.Argument(help="ingest | query | all")] = "all",
+    quick: Annotated[bool, typer.Option("--quick", help="smaller sizes (for CI)")] = False,
+) -> None:
+    """Run benchmarks; each prints its figure beside a baseline measured in the same run."""
+    from bench.runner import run
+
+    run(console, which, quick=quick)
+
+
+def _split(value: str) -> list[str]:
+    return [v.strip() for v in value.split(",") if v.strip()]
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    app()

@@ -1,0 +1,1 @@
+"""Python clients of the ScanCloud REST API and of the A-scan stream."""

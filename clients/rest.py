@@ -1,0 +1,132 @@
+"""Typed client of the ScanCloud REST API (httpx; bodies from ``schemas.api``)."""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import httpx
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from schemas.api import (
+    FrameAccepted,
+    QueryResult,
+    SurveyCreate,
+    SurveyPublic,
+    SurveyStats,
+)
+
+
+class ApiError(RuntimeError):
+    """An error response of the service, with its status, code and message."""
+
+    def __init__(self, status: int, code: str, message: str) -> None:
+        super().__init__(f"HTTP {status} {code}: {message}")
+        self.status, self.code, self.message = status, code, message
+
+
+class ScanCloudClient:
+    """Blocking client; one instance keeps one connection pool.
+
+    Examples
+    --------
+    >>> with ScanCloudClient("http://127.0.0.1:8000") as api:  # doctest: +SKIP
+    ...     api.stats("demo").points
+    """
+
+    def __init__(self, base_url: str, timeout_s: float = 30.0) -> None:
+        self.http = httpx.Client(base_url=base_url.rstrip("/"), timeout=timeout_s)
+
+    def __enter__(self) -> ScanCloudClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.http.close()
+
+    def _request(self, method: str, url: str, **kw: Any) -> httpx.Response:
+        r = self.http.request(method, url, **kw)
+        if r.status_code >= 400:
+            try:
+                body = r.json()
+                raise ApiError(r.status_code, body.get("error", "error"), body.get("message", r.text))
+            except ValueError:
+                raise ApiError(r.status_code, "error", r.text) from None
+        return r
+
+    # health
+    def ready(self) -> bool:
+        try:
+            return self.http.get("/readyz").status_code == 200
+        except httpx.TransportError:
+            return False
+
+    def metrics(self) -> str:
+        return self._request("GET", "/metrics").text
+
+    # surveys
+    def create_survey(self, body: SurveyCreate) -> SurveyPublic:
+        r = self._request("POST", "/v1/surveys", json=body.model_dump(mode="json"))
+        return SurveyPublic.model_validate(r.json())
+
+    def ensure_survey(self, body: SurveyCreate) -> SurveyPublic:
+        """Create the survey, or return the stored one when its id exists already."""
+        try:
+            return self.create_survey(body)
+        except ApiError as exc:
+            if exc.status != 409:
+                raise
+            return self.survey(body.id)
+
+    def survey(self, survey_id: str) -> SurveyPublic:
+        return SurveyPublic.model_validate(self._request("GET", f"/v1/surveys/{survey_id}").json())
+
+    def surveys(self) -> list[SurveyPublic]:
+        items = self._request("GET", "/v1/surveys").json()["items"]
+        return [SurveyPublic.model_validate(s) for s in items]
+
+    def stats(self, survey_id: str) -> SurveyStats:
+        return SurveyStats.model_validate(self._request("GET", f"/v1/surveys/{survey_id}/stats").json())
+
+    # points
+    def points(self, survey_id: str, limit: int = 1000, **filters: Any) -> dict:
+        """One JSON page: ``{"items": [...], "next_cursor": int | None}``."""
+        params = {"limit": limit, **{k: v for k, v in filters.items() if v is not None}}
+        return self._request("GET", f"/v1/surveys/{survey_id}/points", params=params).json()
+
+    def points_table(self, survey_id: str, limit: int = 1_000_000, fmt: str = "arrow",
+                     **filters: Any) -> tuple[pa.Table, int | None]:
+        """Points as an Arrow table (sent as Arrow IPC or Parquet) and the next cursor."""
+        params = {"limit": limit, "format": fmt, **{k: v for k, v in filters.items() if v is not None}}
+        r = self._request("GET", f"/v1/surveys/{survey_id}/points", params=params)
+        if fmt == "parquet":
+            table = pq.read_table(io.BytesIO(r.content))
+        else:
+            table = pa.ipc.open_stream(r.content).read_all()
+        cursor = r.headers.get("X-Next-Cursor") or None
+        return table, None if cursor is None else int(cursor)
+
+    def ascan(self, survey_id: str, cart: str, seq: int) -> dict:
+        return self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/ascans/{seq}").json()
+
+    def bscan(self, survey_id: str, cart: str, seq_from: int = 0, seq_to: int | None = None,
+              png: bool = False) -> dict | bytes:
+        params: dict[str, Any] = {"seq_from": seq_from, "format": "png" if png else "json"}
+        if seq_to is not None:
+            params["seq_to"] = seq_to
+        r = self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/bscan", params=params)
+        return r.content if png else r.json()
+
+    # sql
+    def query(self, sql: str, limit: int = 10_000) -> QueryResult:
+        r = self._request("POST", "/v1/query", json={"sql": sql, "limit": limit})
+        return QueryResult.model_validate(r.json())
+
+    # ingest over HTTP
+    def post_frame(self, payload: bytes) -> FrameAccepted:
+        r = self._request("POST", "/v1/frames", content=payload,
+                          headers={"content-type": "application/vnd.apache.arrow.stream"})
+        return FrameAccepted.model_validate(r.json())

@@ -1,0 +1,1 @@
+"""Numbered schema migrations of the ScanCloud DuckDB store and their runner."""

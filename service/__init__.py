@@ -1,0 +1,1 @@
+"""The ScanCloud service: the only process that opens the DuckDB store."""

@@ -1,0 +1,1 @@
+"""The REST API of the service (FastAPI, prefix /v1)."""

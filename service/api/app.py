@@ -1,0 +1,50 @@
+"""The service's FastAPI app: routers, error mapping, and the runtime in the lifespan."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from service.api import (
+    errors,
+    routes_ascans,
+    routes_frames,
+    routes_health,
+    routes_points,
+    routes_query,
+    routes_surveys,
+)
+from service.runtime import Runtime
+from service.settings import ServiceSettings
+
+
+def create_app(settings: ServiceSettings | None = None) -> FastAPI:
+    settings = settings or ServiceSettings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        app.state.runtime = Runtime.open(settings)
+        try:
+            yield
+        finally:
+            app.state.runtime.close()
+
+    app = FastAPI(
+        title="ScanCloud",
+        version="0.1.0",
+        lifespan=lifespan,
+        description="ScanCloud points, raw A-scans and analyses of GPR surveys",
+    )
+    errors.install(app)
+    for module in (
+        routes_health,
+        routes_surveys,
+        routes_points,
+        routes_ascans,
+        routes_query,
+        routes_frames,
+    ):
+        app.include_router(module.router)
+    return app

@@ -1,0 +1,78 @@
+"""Raw A-scans and B-scans of a cart, read from the sealed segments."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from fastapi import APIRouter, Query, Response
+
+from schemas.api import AscanPublic, BscanPublic, ErrorPublic
+from service.api.deps import CartId, CursorDep, RuntimeDep, SurveyDep
+from service.api.images import bscan_png
+from service.errors import BadRequestError, NotFoundError
+from service.store import queries
+
+router = APIRouter(prefix="/v1/surveys/{survey_id}/carts/{cart}", tags=["ascans"])
+
+
+@router.get("/ascans/{seq}", response_model=AscanPublic, responses={404: {"model": ErrorPublic}})
+def get_ascan(
+    survey: SurveyDep, cart: CartId, seq: int, cur: CursorDep, runtime: RuntimeDep
+) -> AscanPublic:
+    loc = queries.ascan_locations(cur, survey["id"], cart, seq, seq)
+    if loc.num_rows == 0:
+        raise NotFoundError(f"no A-scan {seq} of cart {cart!r} in survey {survey['id']!r}")
+    samples = queries.read_samples(runtime.store.raw_dir, loc)[0]
+    row = loc.to_pylist()[0]
+    return AscanPublic(
+        survey=survey["id"],
+        cart=cart,
+        samples=samples.tolist(),
+        **{k: row[k] for k in AscanPublic.model_fields if k in row},
+    )
+
+
+@router.get(
+    "/bscan",
+    response_model=BscanPublic,
+    responses={200: {"content": {"image/png": {}}}, 404: {"model": ErrorPublic}},
+)
+def get_bscan(
+    survey: SurveyDep,
+    cart: CartId,
+    cur: CursorDep,
+    runtime: RuntimeDep,
+    seq_from: Annotated[int, Query(ge=0)] = 0,
+    seq_to: Annotated[
+        int | None, Query(ge=0, description="inclusive; default seq_from + 1023")
+    ] = None,
+    remove_background: bool = False,
+    format: Literal["json", "png"] = "json",
+) -> Response | BscanPublic:
+    last = seq_from + 1023 if seq_to is None else seq_to
+    if last < seq_from or last - seq_from >= queries.MAX_BSCAN_TRACES:
+        raise BadRequestError(
+            f"seq_to must be in [seq_from, seq_from + {queries.MAX_BSCAN_TRACES - 1}]"
+        )
+    loc = queries.ascan_locations(cur, survey["id"], cart, seq_from, last)
+    if loc.num_rows == 0:
+        raise NotFoundError(
+            f"no A-scans {seq_from}..{last} of cart {cart!r} in survey {survey['id']!r}"
+        )
+    traces = queries.read_samples(runtime.store.raw_dir, loc)
+    if remove_background:
+        traces = traces - traces.mean(axis=0, keepdims=True)
+    if format == "png":
+        return Response(bscan_png(traces), media_type="image/png")
+    row = loc.slice(0, 1).to_pylist()[0]
+    return BscanPublic(
+        survey=survey["id"],
+        cart=cart,
+        seq=loc.column("seq").to_pylist(),
+        x_m=loc.column("x_m").to_pylist(),
+        y_m=loc.column("y_m").to_pylist(),
+        dt_ns=row["dt_ns"],
+        time_zero_sample=row["time_zero_sample"],
+        traces=np.round(traces, 7).tolist(),
+    )

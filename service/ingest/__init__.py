@@ -1,0 +1,1 @@
+"""Ingest: Zenoh (or HTTP) frames -> amplitude analysis -> committed ScanCloud batches."""

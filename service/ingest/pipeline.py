@@ -1,0 +1,476 @@
+"""The ingest pipeline: frames in, ScanCloud points and raw traces committed out.
+
+One path for every source (Zenoh subscriber, HTTP upload, file replay): ``submit`` puts the
+frame's bytes on a bounded queue (a full queue blocks the source, which is the back-pressure
+that reaches the cart through Zenoh's blocking congestion control). Two threads follow:
+
+* the *prepare* thread decodes and validates frames (rejecting bad ones whole, with a reason),
+  batches them up to ``batch_traces`` or ``max_latency_s``, drops A-scans already stored,
+  runs the amplitude analysis per cart and builds the Arrow tables of the batch;
+* the *commit* thread seals the raw Parquet segments and commits the rows in one DuckDB
+  transaction (:mod:`service.store.writer`), batches in order.
+
+A frame's submitter may wait on a future that resolves to a :class:`FrameAccepted` once the
+batch holding it committed, or to the :class:`FrameError` that rejected it.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyarrow as pa
+
+from scancloud.amplitude import Acquisition, AmplitudeConfig, CartState, analyse
+from scancloud.spatial import morton_key
+from schemas.api import FrameAccepted
+from schemas.frames import AscanFrame, FrameError, RejectReason, decode_frame
+from schemas.keys import parse_ascan_key
+from service.ingest.metrics import IngestMetrics
+from service.store import raw_segments
+from service.store.database import Store
+from service.store.writer import BatchWrite, SegmentWrite, commit_batch
+
+log = logging.getLogger(__name__)
+
+ZKEY_CELL_M = 0.05
+RejectHook = Callable[[str | None, str | None, FrameError], None]
+
+
+@dataclass(frozen=True)
+class IngestConfig:
+    """Batching and analysis parameters of the pipeline."""
+
+    batch_traces: int = 8192
+    max_latency_s: float = 0.1
+    queue_frames: int = 256
+    amplitude: AmplitudeConfig = field(default_factory=AmplitudeConfig)
+
+
+@dataclass
+class _Submission:
+    payload: bytes
+    key: str | None
+    future: Future | None
+
+
+@dataclass
+class _Pending:
+    frame: AscanFrame
+    future: Future | None
+    stored: int = 0
+    duplicates: int = 0
+    points: int = 0
+
+
+@dataclass(frozen=True)
+class _Survey:
+    velocity_m_per_ns: float
+    origin_m: tuple[float, float, float]
+
+
+@dataclass
+class _Prepared:
+    write: BatchWrite
+    pending: list[_Pending]
+    received_at: float
+
+
+_STOP = object()
+
+
+class IngestPipeline:
+    """Turns submitted frames into committed ScanCloud batches (see the module docstring)."""
+
+    def __init__(
+        self,
+        store: Store,
+        config: IngestConfig,
+        metrics: IngestMetrics,
+        on_reject: RejectHook | None = None,
+    ) -> None:
+        self.store = store
+        self.config = config
+        self.metrics = metrics
+        self.on_reject = on_reject
+        self._queue: queue.Queue = queue.Queue(maxsize=config.queue_frames)
+        self._commits: queue.Queue = queue.Queue(maxsize=2)
+        self._prepare_cur = store.cursor()
+        self._commit_cur = store.cursor()
+        self._surveys: dict[str, _Survey] = {}
+        self._known_carts: set[tuple[str, str]] = set()
+        self._hwm: dict[tuple[str, str], int] = {}
+        self._states: dict[tuple, CartState] = {}
+        self._invalidate = threading.Event()
+        self._next_point_id, self._next_segment_id = self._load_counters()
+        self._threads = [
+            threading.Thread(target=self._prepare_loop, name="ingest-prepare", daemon=True),
+            threading.Thread(target=self._commit_loop, name="ingest-commit", daemon=True),
+        ]
+        self.failed: BaseException | None = None
+
+    # -- public -------------------------------------------------------------------------
+    def start(self) -> None:
+        for t in self._threads:
+            t.start()
+
+    def stop(self, timeout: float = 30.0) -> None:
+        """Flush what was submitted, commit it, and stop both threads."""
+        self._queue.put(_STOP)
+        for t in self._threads:
+            t.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        return all(t.is_alive() for t in self._threads) and self.failed is None
+
+    def queue_depth(self) -> int:
+        return self._queue.qsize()
+
+    def submit(self, payload: bytes, key: str | None = None, wait: bool = False) -> Future | None:
+        """Queue one frame (blocks while the queue is full); a future if ``wait``."""
+        future: Future | None = Future() if wait else None
+        self.metrics.frames_received.inc()
+        self._queue.put(_Submission(bytes(payload), key, future))
+        return future
+
+    # -- prepare thread -----------------------------------------------------------------
+    def _load_counters(self) -> tuple[int, int]:
+        cur = self._prepare_cur
+        point = cur.execute("SELECT coalesce(max(id), 0) + 1 FROM points").fetchone()[0]
+        segment = cur.execute("SELECT coalesce(max(id), 0) + 1 FROM segments").fetchone()[0]
+        return int(point), int(segment)
+
+    def _prepare_loop(self) -> None:
+        try:
+            stopping = False
+            while not stopping:
+                pending, stopping, received_at = self._collect()
+                if pending:
+                    self._commits.put(self._prepare(pending, received_at))
+        except BaseException as exc:  # the thread must not die silently
+            log.exception("ingest prepare thread failed")
+            self.failed = exc
+        finally:
+            self._commits.put(_STOP)
+
+    def _collect(self) -> tuple[list[_Pending], bool, float]:
+        """Block for the first frame, then gather until the batch is full or old enough."""
+        try:
+            item = self._queue.get(timeout=0.25)
+        except queue.Empty:
+            return [], False, 0.0
+        received_at = time.monotonic()
+        deadline = received_at + self.config.max_latency_s
+        pending: list[_Pending] = []
+        traces = 0
+        while True:
+            if item is _STOP:
+                return pending, True, received_at
+            decoded = self._decode(item)
+            if decoded is not None:
+                pending.append(decoded)
+                traces += decoded.frame.n_traces
+            remaining = deadline - time.monotonic()
+            if traces >= self.config.batch_traces or remaining <= 0:
+                return pending, False, received_at
+            try:
+                item = self._queue.get(timeout=remaining)
+            except queue.Empty:
+                return pending, False, received_at
+
+    def _decode(self, sub: _Submission) -> _Pending | None:
+        survey = cart = None
+        try:
+            if sub.key is not None:
+                survey, cart = parse_ascan_key(sub.key)
+            frame = decode_frame(sub.payload)
+            if sub.key is not None and (frame.survey, frame.cart) != (survey, cart):
+                raise FrameError(
+                    RejectReason.KEY_MISMATCH,
+                    f"frame of {frame.survey}/{frame.cart} published on key {sub.key}",
+                )
+            if self._survey(frame.survey) is None:
+                raise FrameError(
+                    RejectReason.UNKNOWN_SURVEY, f"survey {frame.survey!r} does not exist"
+                )
+        except FrameError as exc:
+            self._reject(sub.future, survey, cart, exc)
+            return None
+        except ValueError as exc:  # a key that is not an A-scan key
+            self._reject(sub.future, None, None, FrameError(RejectReason.KEY_MISMATCH, str(exc)))
+            return None
+        return _Pending(frame, sub.future)
+
+    def _reject(
+        self, future: Future | None, survey: str | None, cart: str | None, exc: FrameError
+    ) -> None:
+        self.metrics.frames_rejected.labels(reason=exc.reason.value).inc()
+        log.warning("rejected frame (%s/%s): %s", survey or "?", cart or "?", exc)
+        if self.on_reject is not None:
+            self.on_reject(survey, cart, exc)
+        if future is not None:
+            future.set_exception(exc)
+
+    def _survey(self, survey_id: str) -> _Survey | None:
+        found = self._surveys.get(survey_id)
+        if found is None:
+            row = self._prepare_cur.execute(
+                "SELECT velocity_m_per_ns, x_min_m, y_min_m FROM surveys WHERE id = ?", [survey_id]
+            ).fetchone()
+            if row is None:
+                return None
+            found = self._surveys[survey_id] = _Survey(
+                float(row[0]), (float(row[1]), float(row[2]), 0.0)
+            )
+        return found
+
+    def _high_water_mark(self, survey: str, cart: str) -> int:
+        key = (survey, cart)
+        if self._invalidate.is_set():
+            self._commits.join()
+            self._hwm.clear()
+            self._invalidate.clear()
+        if key not in self._hwm:
+            row = self._prepare_cur.execute(
+                "SELECT max(seq) FROM ascans WHERE survey_id = ? AND cart = ?", [survey, cart]
+            ).fetchone()
+            self._hwm[key] = -1 if row[0] is None else int(row[0])
+        return self._hwm[key]
+
+    def _stored_seqs(self, survey: str, cart: str, seq: np.ndarray) -> np.ndarray:
+        """Mask of ``seq`` already committed (waits for batches in flight first)."""
+        self._commits.join()
+        rows = self._prepare_cur.execute(
+            "SELECT seq FROM ascans WHERE survey_id = ? AND cart = ? AND seq BETWEEN ? AND ?",
+            [survey, cart, int(seq.min()), int(seq.max())],
+        ).fetchnumpy()["seq"]
+        return np.isin(seq, rows)
+
+    def _prepare(self, pending: list[_Pending], received_at: float) -> _Prepared:
+        write = BatchWrite()
+        groups: dict[tuple, list[_Pending]] = {}
+        for p in pending:
+            f = p.frame
+            acq = (
+                f.n_samples,
+                f.samples.dtype.str,
+                f.dt_ns,
+                f.time_zero_sample,
+                f.antenna_freq_hz,
+                f.antenna_offset_m,
+            )
+            groups.setdefault((f.survey, f.cart, acq), []).append(p)
+        for (survey, cart, _), items in groups.items():
+            items.sort(key=lambda p: p.frame.first_seq)
+            self._prepare_group(survey, cart, items, write)
+        return _Prepared(write, pending, received_at)
+
+    def _prepare_group(
+        self, survey: str, cart: str, items: list[_Pending], write: BatchWrite
+    ) -> None:
+        frames = [p.frame for p in items]
+        seq = np.concatenate([f.seq for f in frames])
+        owner = np.repeat(np.arange(len(items)), [f.n_traces for f in frames])
+        _, first = np.unique(seq, return_index=True)
+        keep = np.zeros(seq.shape[0], bool)
+        keep[first] = True
+        hwm = self._high_water_mark(survey, cart)
+        old = keep & (seq <= hwm)
+        if old.any():
+            keep[old] &= ~self._stored_seqs(survey, cart, seq[old])
+        dup_counts = np.bincount(owner[~keep], minlength=len(items))
+        idx = np.flatnonzero(keep)
+        idx = idx[np.argsort(seq[idx], kind="stable")]
+        stored_counts = np.bincount(owner[idx], minlength=len(items))
+        for p, d, s in zip(items, dup_counts, stored_counts, strict=True):
+            p.duplicates, p.stored = int(d), int(s)
+        if idx.size == 0:
+            return
+        f0 = frames[0]
+        cols = {
+            name: np.concatenate([getattr(f, name) for f in frames])[idx]
+            for name in ("seq", "t_s", "x_m", "y_m", "heading_rad", "stacks")
+        }
+        samples = np.concatenate([f.samples for f in frames])[idx]
+        info = self._surveys[survey]
+        acq = Acquisition(
+            f0.dt_ns,
+            f0.time_zero_sample,
+            f0.antenna_freq_hz,
+            f0.antenna_offset_m,
+            info.velocity_m_per_ns,
+        )
+        state_key = (survey, cart, f0.n_samples, f0.dt_ns, f0.time_zero_sample)
+        state = self._states.setdefault(state_key, CartState())
+        picks = analyse(samples, acq, self.config.amplitude, state)
+        if (survey, cart) not in self._known_carts:
+            self._known_carts.add((survey, cart))
+            write.new_carts.append((survey, cart, state.reference))
+        self._hwm[(survey, cart)] = max(hwm, int(cols["seq"][-1]))
+        seg_id = self._next_segment_id
+        self._next_segment_id += 1
+        self._add_segment(write, survey, cart, seg_id, cols, samples, f0)
+        self._add_ascans(write, survey, cart, seg_id, cols, picks)
+        n_points = self._add_points(write, survey, cart, cols, picks, info)
+        point_owner = owner[idx][picks.trace]
+        for p, c in zip(items, np.bincount(point_owner, minlength=len(items)), strict=True):
+            p.points = int(c)
+        del n_points
+
+    def _add_segment(
+        self,
+        write: BatchWrite,
+        survey: str,
+        cart: str,
+        seg_id: int,
+        cols: dict[str, np.ndarray],
+        samples: np.ndarray,
+        f0: AscanFrame,
+    ) -> None:
+        meta = {
+            "survey": survey,
+            "cart": cart,
+            "dt_ns": repr(f0.dt_ns),
+            "time_zero_sample": repr(f0.time_zero_sample),
+            "antenna_freq_hz": repr(f0.antenna_freq_hz),
+            "antenna_offset_m": repr(f0.antenna_offset_m),
+        }
+        table = raw_segments.segment_table(
+            seg_id, cols["seq"], cols["t_s"], cols["x_m"], cols["y_m"], samples, meta
+        )
+        row = {
+            "id": seg_id,
+            "survey_id": survey,
+            "cart": cart,
+            "n_traces": int(samples.shape[0]),
+            "first_seq": int(cols["seq"][0]),
+            "last_seq": int(cols["seq"][-1]),
+            "n_samples": int(samples.shape[1]),
+            "sample_type": samples.dtype.name,
+            "dt_ns": f0.dt_ns,
+            "time_zero_sample": f0.time_zero_sample,
+            "antenna_freq_hz": f0.antenna_freq_hz,
+            "antenna_offset_m": f0.antenna_offset_m,
+        }
+        path = raw_segments.segment_relative_path(survey, cart, seg_id)
+        write.segments.append(SegmentWrite(path, table, row))
+
+    def _add_ascans(
+        self,
+        write: BatchWrite,
+        survey: str,
+        cart: str,
+        seg_id: int,
+        cols: dict[str, np.ndarray],
+        picks,
+    ) -> None:
+        n = cols["seq"].shape[0]
+        n_points = np.bincount(picks.trace, minlength=n).astype(np.uint8)
+        r_amp = np.zeros(n, np.float32)
+        strongest = picks.rank == 0
+        r_amp[picks.trace[strongest]] = picks.amplitude[strongest]
+        write.ascans.append(
+            pa.table(
+                {
+                    "survey_id": pa.repeat(survey, n),
+                    "cart": pa.repeat(cart, n),
+                    **{k: cols[k] for k in ("seq", "t_s", "x_m", "y_m", "heading_rad", "stacks")},
+                    "segment_id": np.full(n, seg_id, np.int64),
+                    "segment_row": np.arange(n, dtype=np.int32),
+                    "n_points": n_points,
+                    "r_amp": r_amp,
+                }
+            )
+        )
+
+    def _add_points(
+        self,
+        write: BatchWrite,
+        survey: str,
+        cart: str,
+        cols: dict[str, np.ndarray],
+        picks,
+        info: _Survey,
+    ) -> int:
+        m = len(picks)
+        if m == 0:
+            return 0
+        x = cols["x_m"][picks.trace]
+        y = cols["y_m"][picks.trace]
+        zkey = morton_key(np.column_stack([x, y, picks.depth_m]), info.origin_m, ZKEY_CELL_M)
+        order = np.argsort(zkey, kind="stable")
+        ids = np.arange(self._next_point_id, self._next_point_id + m, dtype=np.int64)
+        self._next_point_id += m
+        write.points.append(
+            pa.table(
+                {
+                    "id": ids,
+                    "survey_id": pa.repeat(survey, m),
+                    "cart": pa.repeat(cart, m),
+                    "seq": cols["seq"][picks.trace][order],
+                    "rank": picks.rank[order],
+                    "x_m": x[order],
+                    "y_m": y[order],
+                    "twt_ns": picks.twt_ns[order],
+                    "depth_m": picks.depth_m[order],
+                    "amplitude": picks.amplitude[order],
+                    "zkey": zkey[order],
+                }
+            )
+        )
+        return m
+
+    # -- commit thread ------------------------------------------------------------------
+    def _commit_loop(self) -> None:
+        while True:
+            item = self._commits.get()
+            try:
+                if item is _STOP:
+                    return
+                self._commit(item)
+            finally:
+                self._commits.task_done()
+
+    def _commit(self, prepared: _Prepared) -> None:
+        write = prepared.write
+        started = time.perf_counter()
+        try:
+            if write.n_traces:
+                commit_batch(self._commit_cur, self.store.raw_dir, write)
+                if write.segments:
+                    self.store.ensure_sample_view()
+        except Exception as exc:
+            log.exception("batch commit failed; %d traces not stored", write.n_traces)
+            self.metrics.batches_failed.inc()
+            self._invalidate.set()
+            for p in prepared.pending:
+                if p.future is not None:
+                    p.future.set_exception(exc)
+            return
+        self.metrics.observe_commit(
+            write.n_traces,
+            write.n_points,
+            time.perf_counter() - started,
+            time.monotonic() - prepared.received_at,
+        )
+        for p in prepared.pending:
+            self.metrics.traces_duplicate.inc(p.duplicates)
+            if p.future is not None:
+                f = p.frame
+                p.future.set_result(
+                    FrameAccepted(
+                        survey=f.survey,
+                        cart=f.cart,
+                        traces=f.n_traces,
+                        stored=p.stored,
+                        duplicates=p.duplicates,
+                        points=p.points,
+                    )
+                )

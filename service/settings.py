@@ -1,0 +1,48 @@
+"""Settings of the service process (environment prefix ``SCANCLOUD_``, see .env.example)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class ServiceSettings(BaseSettings):
+    """Everything the service reads from its environment; built in ``main()``/``create_app``."""
+
+    model_config = SettingsConfigDict(env_prefix="SCANCLOUD_", env_file=".env", extra="ignore")
+
+    data_dir: Path = Field(default=Path("data"), description="folder of the DuckDB file and raw/")
+    db_file: str = Field(default="scancloud.duckdb", description="DuckDB file name in data_dir")
+    host: str = Field(default="127.0.0.1", description="HTTP bind address")
+    port: int = Field(default=8000, description="HTTP port")
+    zenoh_listen: list[str] = Field(
+        default=["tcp/127.0.0.1:7447"], description="Zenoh endpoints the ingest listens on"
+    )
+    zenoh_connect: list[str] = Field(default=[], description="Zenoh endpoints to connect to")
+    zenoh_mode: str = Field(default="peer", description="Zenoh session mode: peer or client")
+    zenoh_enabled: bool = Field(default=True, description="subscribe to A-scan frames over Zenoh")
+    ingest_batch_traces: int = Field(default=8192, ge=1, description="traces per commit at most")
+    ingest_max_latency_ms: float = Field(
+        default=100.0, gt=0, description="longest a received trace waits for its batch to commit"
+    )
+    ingest_queue_frames: int = Field(default=256, ge=1, description="bounded ingest queue length")
+    k_peaks: int = Field(default=3, ge=1, le=32, description="points kept per A-scan at most")
+    threshold: float = Field(default=0.02, ge=0, description="h: normalised amplitude threshold")
+    background_span: int = Field(default=256, ge=1, description="traces of the running background")
+    stack: int = Field(default=1, ge=1, description="lateral stack of the analyser, traces")
+    query_row_limit: int = Field(
+        default=100_000, ge=1, description="rows /v1/query returns at most"
+    )
+    query_timeout_s: float = Field(default=10.0, gt=0, description="time limit of one /v1/query")
+    duckdb_memory_limit: str = Field(default="4GB", description="DuckDB memory_limit")
+    log_level: str = Field(default="INFO")
+
+    @property
+    def db_path(self) -> Path:
+        return self.data_dir / self.db_file
+
+    @property
+    def raw_dir(self) -> Path:
+        return self.data_dir / "raw"

@@ -1,0 +1,1 @@
+"""The DuckDB store: opening, the commit protocol, raw segments, queries."""

@@ -1,0 +1,1 @@
+"""Worker processes: the simulated cart (and, later, the RoI worker and trainers)."""

@@ -1,0 +1,148 @@
+"""The simulated GPR cart: a lawnmower survey over a scene, streamed as A-scan frames.
+
+``main(settings)`` creates the survey through the REST API (with the scene as its ground
+truth), then publishes frames of ``frame_traces`` traces over Zenoh at ``rate_traces_per_s``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from clients.rest import ScanCloudClient
+from clients.stream import CartPublisher, open_session
+from schemas.api import SurveyCreate
+from schemas.frames import AscanFrame
+from scancloud.forward import simulate_ascans
+from scancloud.scene import Scene, default_scene
+from scancloud.trajectory import Trajectory, lawnmower
+
+log = logging.getLogger(__name__)
+
+
+class SimulatorSettings(BaseSettings):
+    """Settings of one simulated cart (environment prefix ``SCANCLOUD_``)."""
+
+    model_config = SettingsConfigDict(env_prefix="SCANCLOUD_", env_file=".env", extra="ignore")
+
+    service_url: str = Field(default="http://127.0.0.1:8000", description="REST base URL")
+    zenoh_connect: list[str] = Field(default=["tcp/127.0.0.1:7447"], description="endpoints")
+    zenoh_mode: str = Field(default="peer")
+    survey: str = Field(default="demo", description="survey id (created if missing)")
+    cart: str = Field(default="cart-1", description="cart id")
+    medium: str = Field(default="dry_sand", description="medium of the default scene")
+    rate_traces_per_s: float = Field(default=2000.0, gt=0, description="A-scans per second")
+    frame_traces: int = Field(default=100, ge=1, le=65536, description="A-scans per frame")
+    line_spacing_m: float = Field(default=0.1, gt=0, description="lawnmower line spacing")
+    trace_spacing_m: float = Field(default=0.02, gt=0, description="distance between A-scans")
+    stacks: int = Field(default=4, ge=1, le=65535, description="shots stacked per A-scan")
+    first_seq: int = Field(default=0, ge=0, description="sequence number of the first A-scan")
+    seed: int = Field(default=0, description="seed of the receiver noise")
+    wait_stored_s: float = Field(
+        default=60.0, ge=0, description="wait (at most) until the service stored every A-scan sent"
+    )
+
+
+@dataclass(frozen=True)
+class SimulationReport:
+    survey: str
+    cart: str
+    traces_sent: int
+    frames_sent: int
+    elapsed_s: float
+
+
+def survey_body(settings: SimulatorSettings, scene: Scene) -> SurveyCreate:
+    """The survey a simulated cart creates: its area, velocity and ground-truth scene."""
+    a = scene.area
+    return SurveyCreate(
+        id=settings.survey, name=f"simulated {scene.medium.name}", medium=scene.medium.name,
+        velocity_m_per_ns=scene.medium.velocity_m_per_ns,
+        x_min_m=a.x_min_m, x_max_m=a.x_max_m, y_min_m=a.y_min_m, y_max_m=a.y_max_m,
+        max_depth_m=2.0, scene=scene.to_dict(),
+    )
+
+
+def plan(settings: SimulatorSettings, scene: Scene) -> Trajectory:
+    return lawnmower(scene.area, settings.line_spacing_m, settings.trace_spacing_m)
+
+
+def frames(settings: SimulatorSettings, scene: Scene, path: Trajectory, start_s: float):
+    """The survey's frames in order (generated lazily, one frame at a time)."""
+    rng = np.random.default_rng(settings.seed)
+    ant = scene.antenna
+    n = len(path)
+    for lo in range(0, n, settings.frame_traces):
+        hi = min(lo + settings.frame_traces, n)
+        k = hi - lo
+        heading = path.heading_rad[lo:hi]
+        samples = simulate_ascans(scene, path.x_m[lo:hi], path.y_m[lo:hi], rng,
+                                  settings.stacks, heading_rad=heading)
+        seq = settings.first_seq + np.arange(lo, hi, dtype=np.int64)
+        yield AscanFrame(
+            survey=settings.survey, cart=settings.cart, dt_ns=ant.dt_ns,
+            time_zero_sample=float(ant.time_zero_sample), antenna_freq_hz=ant.freq_hz,
+            antenna_offset_m=ant.offset_m, seq=seq,
+            t_s=start_s + np.arange(lo, hi) / settings.rate_traces_per_s,
+            x_m=path.x_m[lo:hi], y_m=path.y_m[lo:hi], heading_rad=heading.astype(np.float32),
+            stacks=np.full(k, settings.stacks, np.uint16), samples=samples,
+        )
+
+
+def stored_count(api: ScanCloudClient, survey: str, cart: str, first: int, last: int) -> int:
+    """A-scans of the cart with seq in [first, last] that the service has committed."""
+    sql = (f"SELECT count(*) FROM ascans WHERE survey_id = '{survey}' AND cart = '{cart}' "
+           f"AND seq BETWEEN {int(first)} AND {int(last)}")  # ids are pattern-checked
+    return int(api.query(sql).rows[0][0])
+
+
+def wait_until_stored(settings: SimulatorSettings, n_traces: int, timeout_s: float) -> int:
+    """Poll the service until all ``n_traces`` sent are stored; returns the count stored."""
+    first, last = settings.first_seq, settings.first_seq + n_traces - 1
+    deadline = time.monotonic() + timeout_s
+    with ScanCloudClient(settings.service_url) as api:
+        while True:
+            stored = stored_count(api, settings.survey, settings.cart, first, last)
+            if stored >= n_traces or time.monotonic() > deadline:
+                return stored
+            time.sleep(0.1)
+
+
+def main(settings: SimulatorSettings | None = None,
+         on_progress: Callable[[int, int], None] | None = None) -> SimulationReport:
+    """Run one simulated survey; ``on_progress(sent, total)`` after every frame."""
+    settings = settings or SimulatorSettings()
+    scene = default_scene(settings.medium)
+    path = plan(settings, scene)
+    with ScanCloudClient(settings.service_url) as api:
+        api.ensure_survey(survey_body(settings, scene))
+    session = open_session(connect=settings.zenoh_connect, mode=settings.zenoh_mode)
+    try:
+        pub = CartPublisher(session, settings.survey, settings.cart)
+        if not pub.wait_for_subscriber(timeout_s=30.0):
+            raise RuntimeError(f"no ingest subscribed within 30 s at {settings.zenoh_connect}")
+        start = time.time()
+        t0 = time.monotonic()
+        for frame in frames(settings, scene, path, start):
+            pub.publish(frame)
+            if on_progress is not None:
+                on_progress(pub.traces_sent, len(path))
+            ahead = pub.traces_sent / settings.rate_traces_per_s - (time.monotonic() - t0)
+            if ahead > 0:
+                time.sleep(ahead)  # pacing to the configured rate
+        if settings.wait_stored_s > 0:
+            wait_until_stored(settings, len(path), settings.wait_stored_s)
+        report = SimulationReport(settings.survey, settings.cart, pub.traces_sent,
+                                  pub.frames_sent, time.monotonic() - t0)
+        pub.close()
+    finally:
+        session.close()
+    log.info("sent %d A-scans in %d frames in %.1f s", report.traces_sent, report.frames_sent,
+             report.elapsed_s)
+    return report
