@@ -1,0 +1,353 @@
+"""Simple vectorised forward model of GPR A-scans (ray optics, one bounce per reflector).
+
+Each trace is a sum of zero-phase Ricker pulses, one per arrival, plus white noise:
+
+1. the direct wave from Tx to Rx through the air, ``t = offset / c0``, amplitude 1.0 (the
+   amplitude unit; identical in every trace, so background removal takes it out);
+2. one specular reflection per buried sphere, from the surface point closest to the
+   antenna midpoint (the hyperbola of a point-like target, see :func:`sphere_arrivals`);
+3. the soil clutter: a fixed field of small spheres drawn from the scene's clutter seed,
+   handled by the same model (:func:`clutter_scatterers`);
+4. receiver noise ``N(0, (noise_std / sqrt(stacks))**2)`` drawn from the caller's generator.
+
+Not modelled (a later physics engine replaces this module): refraction at the surface and the
+transmission loss into the ground, multiples, dispersion, shadowing between reflectors and
+layered media. Vectorised over traces; the only Python loops run over reflector chunks and
+the six interpolation taps.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import scipy.fft as sp_fft
+
+from scancloud.medium import C0_M_PER_NS, Medium
+from scancloud.scene import Antenna, Scene
+from scancloud.wavelet import ricker
+
+FloatArray = npt.NDArray[np.float64]
+Arrivals = tuple[FloatArray, FloatArray]
+"""``(time_ns, amplitude)``, both of shape (n_traces, k): ``k`` pulses per trace."""
+
+SPREADING_REF_M = 1.0
+"""Two-way path at which a flat perfect reflector (R = -1, no loss) returns amplitude 1, m."""
+CLUTTER_DENSITY_PER_M3 = 200.0
+"""Clutter scatterers per cubic metre at ``Medium.clutter == 1`` (scaled by the clutter)."""
+CLUTTER_RADIUS_M = 0.02
+"""Radius of every clutter scatterer, m."""
+CLUTTER_MIN_DEPTH_M = 0.05
+"""Shallowest clutter scatterer centre, m."""
+MIN_ARRIVAL_AMPLITUDE = 3e-5
+"""Arrivals weaker than this (1/70 of the default one-shot noise std) are not synthesised."""
+
+_TAPS = np.arange(-2, 4)  # 6-tap Lagrange fractional delay, nodes around floor(position)
+_LAGRANGE_DENOMINATORS = np.array(
+    [np.prod([j - m for m in _TAPS if m != j]) for j in _TAPS], dtype=np.float64
+)
+_KERNEL_HALF_WIDTH = 4.0  # Ricker kernel half width in units of 1/(pi f): |r| < 4e-6 beyond
+_PAIRS_PER_CHUNK = 1 << 18  # (trace, reflector) pairs evaluated at once, bounds memory
+
+
+@dataclass(frozen=True, eq=False)
+class Scatterers:
+    """Spherical reflectors, the unit of the forward model.
+
+    Attributes
+    ----------
+    centre_m : ndarray of float64, shape (n, 3), m
+        Centres ``(x, y, depth)``, depth positive down.
+    radius_m : ndarray of float64, shape (n,), m
+        Radii; every sphere lies below the surface.
+    reflection : ndarray of float64, shape (n,), dimensionless
+        Normal-incidence amplitude reflection coefficient of each surface (-1 for metal).
+    """
+
+    centre_m: FloatArray
+    radius_m: FloatArray
+    reflection: FloatArray
+
+    def __len__(self) -> int:
+        return self.radius_m.shape[0]
+
+    def __getitem__(self, index: slice) -> Scatterers:
+        return Scatterers(self.centre_m[index], self.radius_m[index], self.reflection[index])
+
+    @staticmethod
+    def concat(*parts: Scatterers) -> Scatterers:
+        """All reflectors of ``parts`` in order."""
+        return Scatterers(
+            np.concatenate([p.centre_m for p in parts]).reshape(-1, 3),
+            np.concatenate([p.radius_m for p in parts]),
+            np.concatenate([p.reflection for p in parts]),
+        )
+
+
+def object_scatterers(scene: Scene) -> Scatterers:
+    """The scene's buried spheres as :class:`Scatterers` (n = ``len(scene.objects)``)."""
+    objs = scene.objects
+    return Scatterers(
+        np.array([o.centre_m for o in objs], dtype=np.float64).reshape(-1, 3),
+        np.array([o.radius_m for o in objs], dtype=np.float64),
+        np.array([o.reflection_coefficient(scene.medium) for o in objs], dtype=np.float64),
+    )
+
+
+def clutter_scatterers(scene: Scene) -> Scatterers:
+    """The fixed soil clutter field of a scene, drawn from ``scene.clutter_seed``.
+
+    Returns
+    -------
+    Scatterers
+        ``round(clutter * CLUTTER_DENSITY_PER_M3 * volume)`` spheres of radius
+        ``CLUTTER_RADIUS_M``, uniform over the area and over depths from ``CLUTTER_MIN_DEPTH_M``
+        to the deepest depth the time window sees (``v * t_max / 2``), with reflection
+        coefficients ``N(0, clutter**2)`` clipped to [-1, 1]. Empty when ``clutter == 0``.
+    """
+    area, medium, antenna = scene.area, scene.medium, scene.antenna
+    z_max = medium.velocity_m_per_ns * float(antenna.t_ns[-1]) / 2.0
+    z_min = CLUTTER_MIN_DEPTH_M
+    volume = (area.x_max_m - area.x_min_m) * (area.y_max_m - area.y_min_m) * max(z_max - z_min, 0)
+    n = round(medium.clutter * CLUTTER_DENSITY_PER_M3 * volume)
+    rng = np.random.default_rng(scene.clutter_seed)
+    low = np.array([area.x_min_m, area.y_min_m, z_min])
+    high = np.array([area.x_max_m, area.y_max_m, max(z_max, z_min)])
+    centre = rng.uniform(low, high, size=(n, 3))
+    reflection = np.clip(rng.normal(0.0, medium.clutter, size=n), -1.0, 1.0)
+    return Scatterers(centre, np.full(n, CLUTTER_RADIUS_M), reflection)
+
+
+def antenna_positions(
+    x_m: FloatArray, y_m: FloatArray, heading_rad: FloatArray, offset_m: float
+) -> tuple[FloatArray, FloatArray]:
+    """Tx and Rx positions of a bistatic antenna on the surface.
+
+    Parameters
+    ----------
+    x_m, y_m, heading_rad : ndarray of float64, shape (n,)
+        Midpoint (m) and heading (rad, 0 = +x) of each trace.
+    offset_m : float
+        Tx-Rx separation, m; Tx trails, Rx leads along the heading.
+
+    Returns
+    -------
+    tx_m, rx_m : ndarray of float64, shape (n, 3), m
+        ``(x, y, 0)`` of transmitter and receiver.
+    """
+    zero = np.zeros_like(x_m)
+    half = 0.5 * offset_m * np.stack([np.cos(heading_rad), np.sin(heading_rad), zero], axis=-1)
+    mid = np.stack([x_m, y_m, zero], axis=-1)
+    return mid - half, mid + half
+
+
+def sphere_arrivals(
+    scatterers: Scatterers, tx_m: FloatArray, rx_m: FloatArray, medium: Medium
+) -> Arrivals:
+    """Two-way time and amplitude of each sphere's reflection in each trace.
+
+    Parameters
+    ----------
+    scatterers : Scatterers
+        ``k`` spheres.
+    tx_m, rx_m : ndarray of float64, shape (n_traces, 3), m
+        Transmitter and receiver positions on the surface (``z = 0``), as from
+        :func:`antenna_positions`.
+    medium : Medium
+        Host medium (velocity and attenuation).
+
+    Returns
+    -------
+    time_ns, amplitude : ndarray of float64, shape (n_traces, k)
+        Arrival time, ns, and signed peak amplitude (direct wave = 1).
+
+    Notes
+    -----
+    ``P`` is the sphere's surface point closest to the Tx-Rx midpoint ``M``, the path is
+    ``L = |Tx - P| + |P - Rx|`` and ``t = L / v``. With ``Tx, Rx = M -/+ h``, centre ``C``,
+    ``d = |M - C|``, ``q = |M - P| = d - a`` and ``g = h . (M - C) / d``:
+    ``L = sqrt(q^2 + |h|^2 - 2 q g) + sqrt(q^2 + |h|^2 + 2 q g)``. The amplitude is
+
+    .. math:: A = R \\frac{L_{ref}}{L} e^{-\\alpha L} \\cos^2\\theta \\frac{2a}{2a + L}
+
+    with ``theta`` the angle of ``MP`` off vertical (Tx and Rx patterns ``cos theta`` each) and
+    ``a / (a + L/2)`` the geometric-optics divergence of a convex spherical mirror of radius
+    ``a`` relative to a flat one (-> 1 as ``a -> inf``), so bigger spheres reflect more.
+    """
+    mid = 0.5 * (tx_m + rx_m)
+    half = 0.5 * (rx_m - tx_m)  # horizontal half offset
+    dx = mid[:, 0:1] - scatterers.centre_m[:, 0]  # (n, k): centre -> midpoint
+    dy = mid[:, 1:2] - scatterers.centre_m[:, 1]
+    depth = scatterers.centre_m[:, 2]
+    dist = np.sqrt(dx**2 + dy**2 + depth**2)  # > radius
+    q = dist - scatterers.radius_m  # |P - M|
+    qg2 = 2.0 * q * (half[:, 0:1] * dx + half[:, 1:2] * dy) / dist  # 2 q (h . (M - C)) / |M - C|
+    qh2 = q**2 + (half[:, 0:1] ** 2 + half[:, 1:2] ** 2)
+    path = np.sqrt(qh2 + qg2) + np.sqrt(qh2 - qg2)
+    cos_theta = depth / dist  # MP points along centre -> midpoint
+    two_a = 2.0 * scatterers.radius_m
+    amplitude = (
+        scatterers.reflection
+        * (SPREADING_REF_M / path)
+        * np.exp(-medium.attenuation_np_per_m * path)
+        * cos_theta**2
+        * (two_a / (two_a + path))
+    )
+    return path / medium.velocity_m_per_ns, amplitude
+
+
+def _lagrange_weights(mu: FloatArray) -> FloatArray:
+    """Weights of the Lagrange interpolator on the nodes ``_TAPS`` at ``mu``, (m,) -> (m, 6).
+
+    ``w_j = prod_{m != j} (mu - m) / (j - m)``, from prefix and suffix products of ``mu - m``.
+    """
+    diff = [mu - tap for tap in _TAPS]
+    left = [np.ones_like(mu)]
+    right = [np.ones_like(mu)]
+    for j in range(1, _TAPS.size):
+        left.append(left[-1] * diff[j - 1])
+        right.append(right[-1] * diff[-j])
+    weights = [lo * hi for lo, hi in zip(left, reversed(right), strict=True)]
+    return np.stack(weights, axis=1) / _LAGRANGE_DENOMINATORS
+
+
+def _deposit(
+    arrivals: Arrivals, antenna: Antenna, pad: int, width: int
+) -> tuple[npt.NDArray[np.int64], FloatArray]:
+    """Flat buffer indices and weights of the fractional-delay impulses of ``arrivals``."""
+    time_ns, amplitude = arrivals
+    pos = time_ns / antenna.dt_ns + (antenna.time_zero_sample + pad)  # buffer sample index
+    keep = (np.abs(amplitude) >= MIN_ARRIVAL_AMPLITUDE) & (pos >= -_TAPS[0])
+    keep &= pos < width - _TAPS[-1]
+    flat = np.flatnonzero(keep)
+    trace = flat // pos.shape[1]
+    pos, amplitude = pos.ravel()[flat], amplitude.ravel()[flat]
+    base = np.floor(pos)
+    weights = _lagrange_weights(pos - base) * amplitude[:, None]
+    index = (trace * width + base.astype(np.int64))[:, None] + _TAPS
+    return index.ravel(), weights.ravel()
+
+
+def synthesise(
+    arrivals: Iterable[Arrivals], n_traces: int, antenna: Antenna
+) -> npt.NDArray[np.float32]:
+    """Sum of Ricker pulses placed at the given arrival times, noise free.
+
+    Parameters
+    ----------
+    arrivals : iterable of (time_ns, amplitude)
+        Each a pair of float64 arrays of shape (n_traces, k_i), ns and amplitude; ``k_i`` may
+        differ between items (e.g. one item per chunk of reflectors).
+    n_traces : int
+        Number of traces.
+    antenna : Antenna
+        Centre frequency and time axis (``antenna.t_ns``).
+
+    Returns
+    -------
+    ndarray of float32, shape (n_traces, antenna.n_samples)
+        ``traces[i, s] = sum_j amplitude[i, j] * ricker(t_ns[s] - time_ns[i, j])``.
+
+    Notes
+    -----
+    Each arrival is deposited on the sample grid with 6-tap Lagrange fractional-delay weights
+    and the impulse trains are convolved once with the sampled Ricker: exact at sample times
+    up to the interpolation error, below 1e-4 of the pulse peak for ``f * dt <= 0.05`` (20
+    samples per period, the default antenna). Arrivals weaker than ``MIN_ARRIVAL_AMPLITUDE``
+    or whose pulse misses the window are skipped.
+    """
+    half = math.ceil(_KERNEL_HALF_WIDTH / (math.pi * antenna.freq_hz * antenna.dt_ns * 1e-9))
+    width = antenna.n_samples + 2 * half
+    parts = [_deposit(a, antenna, half, width) for a in arrivals]
+    index = np.concatenate([np.empty(0, np.int64), *(p[0] for p in parts)])
+    weight = np.concatenate([np.empty(0), *(p[1] for p in parts)])
+    impulses = np.bincount(index, weight, minlength=n_traces * width).reshape(n_traces, width)
+    kernel = ricker((np.arange(2 * half + 1) - half) * antenna.dt_ns, antenna.freq_hz)
+    return _convolve_valid(impulses.astype(np.float32), kernel)
+
+
+def _convolve_valid(rows: npt.NDArray[np.float32], kernel: FloatArray) -> npt.NDArray[np.float32]:
+    """``'valid'`` linear convolution of every row with an odd-length kernel, float32 FFT.
+
+    A circular convolution of length ``nf >= rows.shape[1]`` is exact on the valid part
+    ``[len(kernel) - 1, rows.shape[1])``: what wraps around lands before it.
+    """
+    width, k = rows.shape[1], kernel.size
+    nf = sp_fft.next_fast_len(width, real=True)
+    spectrum = sp_fft.rfft(kernel, nf).astype(np.complex64)
+    full = sp_fft.irfft(sp_fft.rfft(rows, nf, axis=1) * spectrum, nf, axis=1)
+    return full[:, k - 1 : width]
+
+
+def _reflector_arrivals(
+    scatterers: Scatterers, tx_m: FloatArray, rx_m: FloatArray, medium: Medium
+) -> Iterator[Arrivals]:
+    """:func:`sphere_arrivals` over chunks of reflectors, to bound memory."""
+    step = max(1, _PAIRS_PER_CHUNK // max(1, tx_m.shape[0]))
+    for start in range(0, len(scatterers), step):
+        yield sphere_arrivals(scatterers[start : start + step], tx_m, rx_m, medium)
+
+
+def simulate_ascans(
+    scene: Scene,
+    x_m: npt.ArrayLike,
+    y_m: npt.ArrayLike,
+    rng: np.random.Generator,
+    stacks: int | npt.ArrayLike = 1,
+    *,
+    heading_rad: float | npt.ArrayLike = 0.0,
+) -> npt.NDArray[np.float32]:
+    """Simulate (stacked) A-scans at the given antenna positions.
+
+    Parameters
+    ----------
+    scene : Scene
+        Medium, antenna, objects and clutter seed.
+    x_m, y_m : array_like of float, shape (n_traces,), m
+        Antenna midpoints on the surface.
+    rng : numpy.random.Generator
+        Source of the receiver noise (the only random part; the clutter is fixed by the scene).
+    stacks : int or array_like of int, scalar or shape (n_traces,)
+        Shots averaged per trace, >= 1.
+    heading_rad : float or array_like of float, scalar or shape (n_traces,), rad
+        Direction of travel (0 = +x); orients the Tx-Rx offset.
+
+    Returns
+    -------
+    ndarray of float32, shape (n_traces, antenna.n_samples)
+        Traces on the time axis ``scene.antenna.t_ns``; the direct wave has amplitude 1.
+
+    Notes
+    -----
+    Stacking ``N`` shots at one position averages ``N`` traces with the same deterministic
+    part and independent white noise, so the result is that part plus noise of std
+    ``noise_std / sqrt(N)``: one draw at the reduced std is equivalent in distribution and
+    ``N`` times cheaper, hence no separate stacking function. The output is a deterministic
+    function of the scene, the positions and the state of ``rng``.
+
+    Memory is about ``n_traces * (n_samples + 60) * 8`` bytes; simulate large surveys in
+    batches.
+    """
+    x, y, heading, n_stack = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(x_m, dtype=np.float64)),
+        np.atleast_1d(np.asarray(y_m, dtype=np.float64)),
+        np.asarray(heading_rad, dtype=np.float64),
+        np.asarray(stacks),
+    )
+    if x.ndim != 1:
+        raise ValueError(f"x_m and y_m must be 1-D, got shape {x.shape}")
+    if np.any(n_stack < 1):
+        raise ValueError("stacks must be >= 1")
+    antenna, n = scene.antenna, x.shape[0]
+    tx, rx = antenna_positions(x, y, heading, antenna.offset_m)
+    reflectors = Scatterers.concat(object_scatterers(scene), clutter_scatterers(scene))
+    direct = (np.full((n, 1), antenna.offset_m / C0_M_PER_NS), np.ones((n, 1)))
+    arrivals = itertools.chain([direct], _reflector_arrivals(reflectors, tx, rx, scene.medium))
+    traces = synthesise(arrivals, n, antenna)
+    noise_std = (antenna.noise_std / np.sqrt(n_stack.astype(np.float64))).astype(np.float32)
+    traces += rng.standard_normal(traces.shape, dtype=np.float32) * noise_std[:, None]
+    return traces
