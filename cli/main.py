@@ -11,8 +11,11 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-app = typer.Typer(help="ScanCloud: streaming GPR ScanCloud service.", no_args_is_help=True,
-                  pretty_exceptions_show_locals=False)
+app = typer.Typer(
+    help="ScanCloud: streaming GPR ScanCloud service.",
+    no_args_is_help=True,
+    pretty_exceptions_show_locals=False,
+)
 console = Console()
 
 DEFAULT_URL = "http://127.0.0.1:8000"
@@ -25,22 +28,33 @@ def serve(
     host: Annotated[str, typer.Option()] = "127.0.0.1",
     port: Annotated[int, typer.Option()] = 8000,
     data_dir: DataOpt = Path("data"),
-    zenoh_listen: Annotated[str, typer.Option(help="comma-separated Zenoh endpoints")] = "tcp/127.0.0.1:7447",
+    zenoh_listen: Annotated[
+        str, typer.Option(help="comma-separated Zenoh endpoints")
+    ] = "tcp/127.0.0.1:7447",
     zenoh_connect: Annotated[str, typer.Option(help="comma-separated Zenoh endpoints")] = "",
 ) -> None:
     """Run the service: ingest (Zenoh + HTTP), REST API, the DuckDB store."""
     from service.main import main
     from service.settings import ServiceSettings
 
-    main(ServiceSettings(host=host, port=port, data_dir=data_dir,
-                         zenoh_listen=_split(zenoh_listen), zenoh_connect=_split(zenoh_connect)))
+    main(
+        ServiceSettings(
+            host=host,
+            port=port,
+            data_dir=data_dir,
+            zenoh_listen=_split(zenoh_listen),
+            zenoh_connect=_split(zenoh_connect),
+        )
+    )
 
 
 @app.command()
 def simulate(
     survey: Annotated[str, typer.Option()] = "demo",
     cart: Annotated[str, typer.Option()] = "cart-1",
-    medium: Annotated[str, typer.Option(help="dry_sand | wet_sand | pavement | peplinski_soil")] = "dry_sand",
+    medium: Annotated[
+        str, typer.Option(help="dry_sand | wet_sand | pavement | peplinski_soil")
+    ] = "dry_sand",
     rate: Annotated[float, typer.Option(help="A-scans per second")] = 2000.0,
     frame_traces: Annotated[int, typer.Option(help="A-scans per frame")] = 100,
     line_spacing_m: Annotated[float, typer.Option()] = 0.1,
@@ -56,15 +70,27 @@ def simulate(
     from workers.simulator import SimulatorSettings, main
 
     settings = SimulatorSettings(
-        survey=survey, cart=cart, medium=medium, rate_traces_per_s=rate, frame_traces=frame_traces,
-        line_spacing_m=line_spacing_m, trace_spacing_m=trace_spacing_m, stacks=stacks, seed=seed,
-        service_url=url, zenoh_connect=_split(zenoh_connect),
+        survey=survey,
+        cart=cart,
+        medium=medium,
+        rate_traces_per_s=rate,
+        frame_traces=frame_traces,
+        line_spacing_m=line_spacing_m,
+        trace_spacing_m=trace_spacing_m,
+        stacks=stacks,
+        seed=seed,
+        service_url=url,
+        zenoh_connect=_split(zenoh_connect),
     )
     with Progress(console=console, transient=True) as progress:
         task = progress.add_task(f"cart {cart} -> survey {survey}", total=None)
-        report = main(settings, lambda sent, total: progress.update(task, completed=sent, total=total))
-    console.print(f"sent {report.traces_sent} A-scans in {report.frames_sent} frames "
-                  f"in {report.elapsed_s:.1f} s ({report.traces_sent / max(report.elapsed_s, 1e-9):,.0f}/s)")
+        report = main(
+            settings, lambda sent, total: progress.update(task, completed=sent, total=total)
+        )
+    console.print(
+        f"sent {report.traces_sent} A-scans in {report.frames_sent} frames "
+        f"in {report.elapsed_s:.1f} s ({report.traces_sent / max(report.elapsed_s, 1e-9):,.0f}/s)"
+    )
 
 
 @app.command()
@@ -80,8 +106,16 @@ def up(
     """Start everything on loopback (service, simulated cart), stream a survey, summarise."""
     from cli.up import run_up
 
-    run_up(console, once=once, port=port, zenoh_port=zenoh_port, data_dir=data_dir,
-           survey=survey, medium=medium, rate=rate)
+    run_up(
+        console,
+        once=once,
+        port=port,
+        zenoh_port=zenoh_port,
+        data_dir=data_dir,
+        survey=survey,
+        medium=medium,
+        rate=rate,
+    )
 
 
 @app.command()

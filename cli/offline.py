@@ -27,6 +27,10 @@ def query_file(data_dir: Path, sql: str, limit: int) -> QueryResult:
         table, truncated = run_select(con.cursor(), sql, limit, timeout_s=600)
     finally:
         con.close()
-    return QueryResult(columns=table.column_names, types=[str(t) for t in table.schema.types],
-                       rows=[list(r.values()) for r in table.to_pylist()], truncated=truncated,
-                       elapsed_ms=(time.perf_counter() - started) * 1e3)
+    return QueryResult(
+        columns=table.column_names,
+        types=[str(t) for t in table.schema.types],
+        rows=[list(r.values()) for r in table.to_pylist()],
+        truncated=truncated,
+        elapsed_ms=(time.perf_counter() - started) * 1e3,
+    )

@@ -28,7 +28,9 @@ def wait_ready(api: ScanCloudClient, proc: subprocess.Popen, timeout_s: float) -
     deadline = time.monotonic() + timeout_s
     while not api.ready():
         if proc.poll() is not None:
-            raise RuntimeError(f"the service exited with code {proc.returncode} before it was ready")
+            raise RuntimeError(
+                f"the service exited with code {proc.returncode} before it was ready"
+            )
         if time.monotonic() > deadline:
             raise RuntimeError(f"the service was not ready within {timeout_s:g} s")
         time.sleep(0.1)
@@ -44,23 +46,48 @@ def stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> None:
             proc.wait()
 
 
-def run_up(console: Console, *, once: bool, port: int, zenoh_port: int, data_dir: Path,
-           survey: str | None, medium: str, rate: float) -> None:
+def run_up(
+    console: Console,
+    *,
+    once: bool,
+    port: int,
+    zenoh_port: int,
+    data_dir: Path,
+    survey: str | None,
+    medium: str,
+    rate: float,
+) -> None:
     url = f"http://127.0.0.1:{port}"
     zenoh_ep = f"tcp/127.0.0.1:{zenoh_port}"
     survey = survey or "demo-" + datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
     settings = SimulatorSettings(survey=survey, medium=medium, rate_traces_per_s=rate)
     scene = default_scene(medium)
     total = len(plan(settings, scene))
-    console.print(f"[bold]ScanCloud[/bold]: service on {url}, Zenoh on {zenoh_ep}, data in {data_dir}/")
-    service = spawn(["serve", "--port", str(port), "--data-dir", str(data_dir),
-                     "--zenoh-listen", zenoh_ep])
+    console.print(
+        f"[bold]ScanCloud[/bold]: service on {url}, Zenoh on {zenoh_ep}, data in {data_dir}/"
+    )
+    service = spawn(
+        ["serve", "--port", str(port), "--data-dir", str(data_dir), "--zenoh-listen", zenoh_ep]
+    )
     cart = None
     try:
         with ScanCloudClient(url) as api:
             wait_ready(api, service, READY_TIMEOUT_S)
-            cart = spawn(["simulate", "--survey", survey, "--medium", medium, "--rate", str(rate),
-                          "--url", url, "--zenoh-connect", zenoh_ep])
+            cart = spawn(
+                [
+                    "simulate",
+                    "--survey",
+                    survey,
+                    "--medium",
+                    medium,
+                    "--rate",
+                    str(rate),
+                    "--url",
+                    url,
+                    "--zenoh-connect",
+                    zenoh_ep,
+                ]
+            )
             traces = _follow(console, api, survey, cart, total)
             stats = api.stats(survey)
             strongest = api.query(
@@ -82,11 +109,18 @@ def run_up(console: Console, *, once: bool, port: int, zenoh_port: int, data_dir
         stop(service)
 
 
-def _follow(console: Console, api: ScanCloudClient, survey: str, cart: subprocess.Popen,
-            total: int) -> int:
+def _follow(
+    console: Console, api: ScanCloudClient, survey: str, cart: subprocess.Popen, total: int
+) -> int:
     """Progress bar of stored A-scans until the cart is done and everything is stored."""
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("A-scans"), TimeElapsedColumn(), TextColumn("{task.fields[points]} points"))
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("A-scans"),
+        TimeElapsedColumn(),
+        TextColumn("{task.fields[points]} points"),
+    )
     with Progress(*columns, console=console) as progress:
         task = progress.add_task(f"survey {survey}", total=total, points=0)
         traces = 0
@@ -95,25 +129,30 @@ def _follow(console: Console, api: ScanCloudClient, survey: str, cart: subproces
                 stats = api.stats(survey)
                 traces = stats.traces
                 progress.update(task, completed=traces, points=f"{stats.points:,}")
-            except Exception:  # noqa: BLE001 - the survey may not exist yet
+            except Exception:
                 pass
             if cart.poll() is not None and (traces >= total or cart.returncode):
                 return traces
             time.sleep(0.25)
 
 
-def _summary(console: Console, url: str, survey: str, traces: int, total: int, stats, strongest,
-             truth) -> None:
+def _summary(
+    console: Console, url: str, survey: str, traces: int, total: int, stats, strongest, truth
+) -> None:
     console.print(f"\n[bold green]survey {survey} done[/bold green]")
     console.print(f"  A-scans ingested : {traces:,} of {total:,} sent")
     console.print(f"  ScanCloud points : {stats.points:,} in {stats.segments} raw segments")
     if strongest[0] is not None and truth is not None:
         top = truth.centre_m[2] - truth.radius_m
-        console.print(f"  strongest points : median depth {strongest[0]:.3f} m "
-                      f"(buried {type(truth).__name__.lower()} top at {top:.3f} m)")
+        console.print(
+            f"  strongest points : median depth {strongest[0]:.3f} m "
+            f"(buried {type(truth).__name__.lower()} top at {top:.3f} m)"
+        )
     console.print(f"  REST API         : {url}/docs")
     console.print(f"  points           : {url}/v1/surveys/{survey}/points?limit=10")
     console.print(f"  B-scan           : {url}/v1/surveys/{survey}/carts/cart-1/bscan?format=png")
     console.print(f"  metrics          : {url}/metrics")
-    console.print(f'  SQL              : scancloud sql "SELECT cart, count(*) FROM v_points '
-                  f"WHERE survey_id = '{survey}' GROUP BY cart\"")
+    console.print(
+        f'  SQL              : scancloud sql "SELECT cart, count(*) FROM v_points '
+        f"WHERE survey_id = '{survey}' GROUP BY cart\""
+    )

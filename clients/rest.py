@@ -52,7 +52,9 @@ class ScanCloudClient:
         if r.status_code >= 400:
             try:
                 body = r.json()
-                raise ApiError(r.status_code, body.get("error", "error"), body.get("message", r.text))
+                raise ApiError(
+                    r.status_code, body.get("error", "error"), body.get("message", r.text)
+                )
             except ValueError:
                 raise ApiError(r.status_code, "error", r.text) from None
         return r
@@ -89,7 +91,9 @@ class ScanCloudClient:
         return [SurveyPublic.model_validate(s) for s in items]
 
     def stats(self, survey_id: str) -> SurveyStats:
-        return SurveyStats.model_validate(self._request("GET", f"/v1/surveys/{survey_id}/stats").json())
+        return SurveyStats.model_validate(
+            self._request("GET", f"/v1/surveys/{survey_id}/stats").json()
+        )
 
     # points
     def points(self, survey_id: str, limit: int = 1000, **filters: Any) -> dict:
@@ -97,10 +101,15 @@ class ScanCloudClient:
         params = {"limit": limit, **{k: v for k, v in filters.items() if v is not None}}
         return self._request("GET", f"/v1/surveys/{survey_id}/points", params=params).json()
 
-    def points_table(self, survey_id: str, limit: int = 1_000_000, fmt: str = "arrow",
-                     **filters: Any) -> tuple[pa.Table, int | None]:
+    def points_table(
+        self, survey_id: str, limit: int = 1_000_000, fmt: str = "arrow", **filters: Any
+    ) -> tuple[pa.Table, int | None]:
         """Points as an Arrow table (sent as Arrow IPC or Parquet) and the next cursor."""
-        params = {"limit": limit, "format": fmt, **{k: v for k, v in filters.items() if v is not None}}
+        params = {
+            "limit": limit,
+            "format": fmt,
+            **{k: v for k, v in filters.items() if v is not None},
+        }
         r = self._request("GET", f"/v1/surveys/{survey_id}/points", params=params)
         if fmt == "parquet":
             table = pq.read_table(io.BytesIO(r.content))
@@ -112,8 +121,14 @@ class ScanCloudClient:
     def ascan(self, survey_id: str, cart: str, seq: int) -> dict:
         return self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/ascans/{seq}").json()
 
-    def bscan(self, survey_id: str, cart: str, seq_from: int = 0, seq_to: int | None = None,
-              png: bool = False) -> dict | bytes:
+    def bscan(
+        self,
+        survey_id: str,
+        cart: str,
+        seq_from: int = 0,
+        seq_to: int | None = None,
+        png: bool = False,
+    ) -> dict | bytes:
         params: dict[str, Any] = {"seq_from": seq_from, "format": "png" if png else "json"}
         if seq_to is not None:
             params["seq_to"] = seq_to
@@ -127,6 +142,10 @@ class ScanCloudClient:
 
     # ingest over HTTP
     def post_frame(self, payload: bytes) -> FrameAccepted:
-        r = self._request("POST", "/v1/frames", content=payload,
-                          headers={"content-type": "application/vnd.apache.arrow.stream"})
+        r = self._request(
+            "POST",
+            "/v1/frames",
+            content=payload,
+            headers={"content-type": "application/vnd.apache.arrow.stream"},
+        )
         return FrameAccepted.model_validate(r.json())

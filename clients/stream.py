@@ -13,10 +13,13 @@ from schemas.keys import ascan_key, error_key
 from schemas.zenoh_config import zenoh_config_json5
 
 
-def open_session(listen: list[str] | None = None, connect: list[str] | None = None,
-                 mode: str = "peer") -> zenoh.Session:
+def open_session(
+    listen: list[str] | None = None, connect: list[str] | None = None, mode: str = "peer"
+) -> zenoh.Session:
     """A Zenoh session configured the ScanCloud way (explicit endpoints, no multicast)."""
-    return zenoh.open(zenoh.Config.from_json5(zenoh_config_json5(listen or [], connect or [], mode)))
+    return zenoh.open(
+        zenoh.Config.from_json5(zenoh_config_json5(listen or [], connect or [], mode))
+    )
 
 
 class CartPublisher:
@@ -54,8 +57,9 @@ class CartPublisher:
         self._pub.undeclare()
 
 
-def follow_rejections(session: zenoh.Session, survey: str, cart: str,
-                      callback: Callable[[FrameRejectedMsg], None]) -> zenoh.Subscriber:
+def follow_rejections(
+    session: zenoh.Session, survey: str, cart: str, callback: Callable[[FrameRejectedMsg], None]
+) -> zenoh.Subscriber:
     """Call ``callback`` with each rejection the ingest publishes for this cart."""
 
     def on_sample(sample: zenoh.Sample) -> None:

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.fft as sp_fft
 from scipy.ndimage import uniform_filter1d
 
-C0_M_PER_NS = 0.299792458
+from scancloud.medium import C0_M_PER_NS
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,11 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from clients.rest import ScanCloudClient
 from clients.stream import CartPublisher, open_session
-from schemas.api import SurveyCreate
-from schemas.frames import AscanFrame
 from scancloud.forward import simulate_ascans
 from scancloud.scene import Scene, default_scene
 from scancloud.trajectory import Trajectory, lawnmower
+from schemas.api import SurveyCreate
+from schemas.frames import AscanFrame
 
 log = logging.getLogger(__name__)
 
@@ -62,10 +62,16 @@ def survey_body(settings: SimulatorSettings, scene: Scene) -> SurveyCreate:
     """The survey a simulated cart creates: its area, velocity and ground-truth scene."""
     a = scene.area
     return SurveyCreate(
-        id=settings.survey, name=f"simulated {scene.medium.name}", medium=scene.medium.name,
+        id=settings.survey,
+        name=f"simulated {scene.medium.name}",
+        medium=scene.medium.name,
         velocity_m_per_ns=scene.medium.velocity_m_per_ns,
-        x_min_m=a.x_min_m, x_max_m=a.x_max_m, y_min_m=a.y_min_m, y_max_m=a.y_max_m,
-        max_depth_m=2.0, scene=scene.to_dict(),
+        x_min_m=a.x_min_m,
+        x_max_m=a.x_max_m,
+        y_min_m=a.y_min_m,
+        y_max_m=a.y_max_m,
+        max_depth_m=2.0,
+        scene=scene.to_dict(),
     )
 
 
@@ -82,23 +88,33 @@ def frames(settings: SimulatorSettings, scene: Scene, path: Trajectory, start_s:
         hi = min(lo + settings.frame_traces, n)
         k = hi - lo
         heading = path.heading_rad[lo:hi]
-        samples = simulate_ascans(scene, path.x_m[lo:hi], path.y_m[lo:hi], rng,
-                                  settings.stacks, heading_rad=heading)
+        samples = simulate_ascans(
+            scene, path.x_m[lo:hi], path.y_m[lo:hi], rng, settings.stacks, heading_rad=heading
+        )
         seq = settings.first_seq + np.arange(lo, hi, dtype=np.int64)
         yield AscanFrame(
-            survey=settings.survey, cart=settings.cart, dt_ns=ant.dt_ns,
-            time_zero_sample=float(ant.time_zero_sample), antenna_freq_hz=ant.freq_hz,
-            antenna_offset_m=ant.offset_m, seq=seq,
+            survey=settings.survey,
+            cart=settings.cart,
+            dt_ns=ant.dt_ns,
+            time_zero_sample=float(ant.time_zero_sample),
+            antenna_freq_hz=ant.freq_hz,
+            antenna_offset_m=ant.offset_m,
+            seq=seq,
             t_s=start_s + np.arange(lo, hi) / settings.rate_traces_per_s,
-            x_m=path.x_m[lo:hi], y_m=path.y_m[lo:hi], heading_rad=heading.astype(np.float32),
-            stacks=np.full(k, settings.stacks, np.uint16), samples=samples,
+            x_m=path.x_m[lo:hi],
+            y_m=path.y_m[lo:hi],
+            heading_rad=heading.astype(np.float32),
+            stacks=np.full(k, settings.stacks, np.uint16),
+            samples=samples,
         )
 
 
 def stored_count(api: ScanCloudClient, survey: str, cart: str, first: int, last: int) -> int:
     """A-scans of the cart with seq in [first, last] that the service has committed."""
-    sql = (f"SELECT count(*) FROM ascans WHERE survey_id = '{survey}' AND cart = '{cart}' "
-           f"AND seq BETWEEN {int(first)} AND {int(last)}")  # ids are pattern-checked
+    sql = (
+        f"SELECT count(*) FROM ascans WHERE survey_id = '{survey}' AND cart = '{cart}' "
+        f"AND seq BETWEEN {int(first)} AND {int(last)}"
+    )  # ids are pattern-checked
     return int(api.query(sql).rows[0][0])
 
 
@@ -114,8 +130,9 @@ def wait_until_stored(settings: SimulatorSettings, n_traces: int, timeout_s: flo
             time.sleep(0.1)
 
 
-def main(settings: SimulatorSettings | None = None,
-         on_progress: Callable[[int, int], None] | None = None) -> SimulationReport:
+def main(
+    settings: SimulatorSettings | None = None, on_progress: Callable[[int, int], None] | None = None
+) -> SimulationReport:
     """Run one simulated survey; ``on_progress(sent, total)`` after every frame."""
     settings = settings or SimulatorSettings()
     scene = default_scene(settings.medium)
@@ -138,11 +155,16 @@ def main(settings: SimulatorSettings | None = None,
                 time.sleep(ahead)  # pacing to the configured rate
         if settings.wait_stored_s > 0:
             wait_until_stored(settings, len(path), settings.wait_stored_s)
-        report = SimulationReport(settings.survey, settings.cart, pub.traces_sent,
-                                  pub.frames_sent, time.monotonic() - t0)
+        report = SimulationReport(
+            settings.survey, settings.cart, pub.traces_sent, pub.frames_sent, time.monotonic() - t0
+        )
         pub.close()
     finally:
         session.close()
-    log.info("sent %d A-scans in %d frames in %.1f s", report.traces_sent, report.frames_sent,
-             report.elapsed_s)
+    log.info(
+        "sent %d A-scans in %d frames in %.1f s",
+        report.traces_sent,
+        report.frames_sent,
+        report.elapsed_s,
+    )
     return report
