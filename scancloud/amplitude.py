@@ -436,7 +436,7 @@ def analyse(
     bg, state.background = running_background(stacked, config.background_span, state.background)
     if first_batch:
         state.reference = direct_wave_reference(state.background, acq, config.mute_periods)
-    stacked -= bg
+    stacked = stacked - bg  # a new array: the caller keeps its raw traces
     env = envelope(stacked)
     t_ns = (np.arange(ns) - acq.time_zero_sample) * acq.dt_ns
     _, mute_end = direct_wave_window_ns(acq, config.mute_periods)

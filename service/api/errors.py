@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from schemas.frames import FrameError
 from service import errors
+
+log = logging.getLogger(__name__)
 
 STATUS = {
     errors.NotFoundError: 404,
@@ -31,6 +35,11 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(FrameError)
     async def frame_error(_: Request, exc: FrameError) -> JSONResponse:
         return _body(f"frame_{exc.reason.value}", exc.message, 422)
+
+    @app.exception_handler(Exception)
+    async def unexpected(request: Request, exc: Exception) -> JSONResponse:
+        log.error("unexpected error on %s %s", request.method, request.url.path, exc_info=exc)
+        return _body("internal", f"internal error ({type(exc).__name__}); see the service log", 500)
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:

@@ -35,6 +35,7 @@ from schemas.keys import parse_ascan_key
 from service.ingest.metrics import IngestMetrics
 from service.store import raw_segments
 from service.store.database import Store
+from service.store.rows import fetch_one, fetch_value
 from service.store.writer import BatchWrite, SegmentWrite, commit_batch
 
 log = logging.getLogger(__name__)
@@ -143,8 +144,8 @@ class IngestPipeline:
     # -- prepare thread -----------------------------------------------------------------
     def _load_counters(self) -> tuple[int, int]:
         cur = self._prepare_cur
-        point = cur.execute("SELECT coalesce(max(id), 0) + 1 FROM points").fetchone()[0]
-        segment = cur.execute("SELECT coalesce(max(id), 0) + 1 FROM segments").fetchone()[0]
+        point = fetch_value(cur, "SELECT coalesce(max(id), 0) + 1 FROM points")
+        segment = fetch_value(cur, "SELECT coalesce(max(id), 0) + 1 FROM segments")
         return int(point), int(segment)
 
     def _prepare_loop(self) -> None:
@@ -221,9 +222,11 @@ class IngestPipeline:
     def _survey(self, survey_id: str) -> _Survey | None:
         found = self._surveys.get(survey_id)
         if found is None:
-            row = self._prepare_cur.execute(
-                "SELECT velocity_m_per_ns, x_min_m, y_min_m FROM surveys WHERE id = ?", [survey_id]
-            ).fetchone()
+            row = fetch_one(
+                self._prepare_cur,
+                "SELECT velocity_m_per_ns, x_min_m, y_min_m FROM surveys WHERE id = ?",
+                [survey_id],
+            )
             if row is None:
                 return None
             found = self._surveys[survey_id] = _Survey(
@@ -238,9 +241,11 @@ class IngestPipeline:
             self._hwm.clear()
             self._invalidate.clear()
         if key not in self._hwm:
-            row = self._prepare_cur.execute(
-                "SELECT max(seq) FROM ascans WHERE survey_id = ? AND cart = ?", [survey, cart]
-            ).fetchone()
+            row = fetch_one(
+                self._prepare_cur,
+                "SELECT max(seq) FROM ascans WHERE survey_id = ? AND cart = ?",
+                [survey, cart],
+            )
             self._hwm[key] = -1 if row[0] is None else int(row[0])
         return self._hwm[key]
 

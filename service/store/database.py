@@ -12,6 +12,7 @@ import duckdb
 
 from migrations.runner import current_version, migrate
 from service.store import raw_segments
+from service.store.rows import fetch_value
 
 log = logging.getLogger(__name__)
 
@@ -63,9 +64,9 @@ class Store:
     def ensure_sample_view(self) -> None:
         """Create the samples view once the first segment exists (it cannot bind before)."""
         with self._lock:
-            exists = self._con.execute(
-                "SELECT count(*) FROM duckdb_views() WHERE view_name = 'v_ascan_samples'"
-            ).fetchone()[0]
+            exists = fetch_value(
+                self._con, "SELECT count(*) FROM duckdb_views() WHERE view_name = 'v_ascan_samples'"
+            )
             if not exists:
                 self._create_sample_view()
 

@@ -13,6 +13,7 @@ import pyarrow as pa
 from schemas.api import SurveyCreate, SurveyStats
 from service.errors import BadRequestError, ConflictError, NotFoundError
 from service.store import raw_segments
+from service.store.rows import fetch_one, fetch_value
 
 _SURVEY_COLUMNS = (
     "id",
@@ -55,9 +56,9 @@ def create_survey(cur: duckdb.DuckDBPyConnection, body: SurveyCreate) -> dict:
 
 
 def get_survey(cur: duckdb.DuckDBPyConnection, survey_id: str) -> dict:
-    row = cur.execute(
-        f"SELECT {', '.join(_SURVEY_COLUMNS)} FROM surveys WHERE id = ?", [survey_id]
-    ).fetchone()
+    row = fetch_one(
+        cur, f"SELECT {', '.join(_SURVEY_COLUMNS)} FROM surveys WHERE id = ?", [survey_id]
+    )
     if row is None:
         raise NotFoundError(f"survey {survey_id!r} does not exist")
     return _survey_dict(row)
@@ -147,18 +148,18 @@ def read_samples(raw_dir: Path, locations: pa.Table) -> np.ndarray:
 
 def survey_stats(cur: duckdb.DuckDBPyConnection, survey_id: str) -> SurveyStats:
     get_survey(cur, survey_id)
-    p = cur.execute(
+    p = fetch_one(
+        cur,
         "SELECT count(*), min(x_m), max(x_m), min(y_m), max(y_m), min(depth_m), max(depth_m), "
         "max(amplitude), avg(amplitude), max(id) FROM points WHERE survey_id = ?",
         [survey_id],
-    ).fetchone()
-    a = cur.execute(
+    )
+    a = fetch_one(
+        cur,
         "SELECT count(*), min(t_s), max(t_s), count(DISTINCT cart) FROM ascans WHERE survey_id = ?",
         [survey_id],
-    ).fetchone()
-    segs = cur.execute("SELECT count(*) FROM segments WHERE survey_id = ?", [survey_id]).fetchone()[
-        0
-    ]
+    )
+    segs = fetch_value(cur, "SELECT count(*) FROM segments WHERE survey_id = ?", [survey_id])
 
     def rng(lo: float | None, hi: float | None) -> tuple[float, float] | None:
         return None if lo is None else (float(lo), float(hi))
