@@ -6,9 +6,9 @@ from rich.console import Console
 
 
 def run(console: Console, which: str, quick: bool = False) -> None:
-    from bench import ingest, query
+    from bench import ingest, query, raw_layout
 
-    benches = {"ingest": ingest.main, "query": query.main}
+    benches = {"ingest": ingest.main, "query": query.main, "raw-layout": raw_layout.main}
     names = list(benches) if which == "all" else [which]
     for name in names:
         if name not in benches:
