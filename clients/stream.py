@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import time
+import threading
 from collections.abc import Callable
 
 import zenoh
@@ -37,12 +37,19 @@ class CartPublisher:
 
     def wait_for_subscriber(self, timeout_s: float = 10.0) -> bool:
         """True once an ingest subscribes to this cart's key (False after the timeout)."""
-        deadline = time.monotonic() + timeout_s
-        while not self._pub.matching_status.matching:
-            if time.monotonic() > deadline:
-                return False
-            time.sleep(0.01)
-        return True
+        if self._pub.matching_status.matching:
+            return True
+        matched = threading.Event()
+
+        def on_status(status: zenoh.MatchingStatus) -> None:
+            if status.matching:
+                matched.set()
+
+        listener = self._pub.declare_matching_listener(on_status)
+        try:
+            return matched.wait(timeout_s) or self._pub.matching_status.matching
+        finally:
+            listener.undeclare()
 
     def publish(self, frame: AscanFrame) -> None:
         self.publish_payload(encode_frame(frame), frame.n_traces)

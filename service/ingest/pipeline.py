@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pyarrow as pa
 
-from scancloud.amplitude import Acquisition, AmplitudeConfig, CartState, analyse
+from scancloud.amplitude import Acquisition, AmplitudeConfig, CartState, Picks, analyse
 from scancloud.spatial import morton_key
 from schemas.api import FrameAccepted
 from schemas.frames import AscanFrame, FrameError, RejectReason, decode_frame
@@ -323,11 +323,10 @@ class IngestPipeline:
         self._next_segment_id += 1
         self._add_segment(write, survey, cart, seg_id, cols, samples, f0)
         self._add_ascans(write, survey, cart, seg_id, cols, picks)
-        n_points = self._add_points(write, survey, cart, cols, picks, info)
+        self._add_points(write, survey, cart, cols, picks, info)
         point_owner = owner[idx][picks.trace]
         for p, c in zip(items, np.bincount(point_owner, minlength=len(items)), strict=True):
             p.points = int(c)
-        del n_points
 
     def _add_segment(
         self,
@@ -374,7 +373,7 @@ class IngestPipeline:
         cart: str,
         seg_id: int,
         cols: dict[str, np.ndarray],
-        picks,
+        picks: Picks,
     ) -> None:
         n = cols["seq"].shape[0]
         n_points = np.bincount(picks.trace, minlength=n).astype(np.uint8)
@@ -401,12 +400,12 @@ class IngestPipeline:
         survey: str,
         cart: str,
         cols: dict[str, np.ndarray],
-        picks,
+        picks: Picks,
         info: _Survey,
-    ) -> int:
+    ) -> None:
         m = len(picks)
         if m == 0:
-            return 0
+            return
         x = cols["x_m"][picks.trace]
         y = cols["y_m"][picks.trace]
         zkey = morton_key(np.column_stack([x, y, picks.depth_m]), info.origin_m, ZKEY_CELL_M)
@@ -430,7 +429,6 @@ class IngestPipeline:
                 }
             )
         )
-        return m
 
     # -- commit thread ------------------------------------------------------------------
     def _commit_loop(self) -> None:

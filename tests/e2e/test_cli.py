@@ -1,0 +1,113 @@
+"""The CLI as a user runs it: `scancloud up --once`, `sql` and `export`, online and offline."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import duckdb
+import pyarrow.parquet as pq
+import pytest
+
+from clients.rest import ScanCloudClient
+from schemas.api import SurveyCreate
+from schemas.frames import encode_frame
+from tests.conftest import REPO, free_port, make_frame
+
+pytestmark = pytest.mark.e2e
+
+
+def scancloud(*args: str, timeout_s: float = 240) -> subprocess.CompletedProcess:
+    out = subprocess.run(
+        [sys.executable, "-m", "cli.main", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        check=False,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    return out
+
+
+def test_up_once_streams_a_survey_and_summarises(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    out = scancloud(
+        "up",
+        "--once",
+        "--port",
+        str(free_port()),
+        "--zenoh-port",
+        str(free_port()),
+        "--data-dir",
+        str(data),
+        "--survey",
+        "upsurvey",
+        "--rate",
+        "20000",
+    )
+    text = " ".join(out.stdout.split())
+    assert "survey upsurvey done" in text
+    sent = int(text.split("A-scans ingested : ")[1].split(" of ")[1].split(" ")[0].replace(",", ""))
+    stored = int(text.split("A-scans ingested : ")[1].split(" of ")[0].replace(",", ""))
+    assert stored == sent > 1000
+    assert "SQL" in text and "/docs" in text
+    con = duckdb.connect(str(data / "scancloud.duckdb"), read_only=True)
+    assert con.execute("SELECT count(*) FROM ascans WHERE survey_id = 'upsurvey'").fetchall() == [
+        (sent,)
+    ]
+    con.close()
+
+
+def test_sql_and_export_through_the_service_and_from_the_file(
+    service_factory, tmp_path: Path
+) -> None:
+    svc = service_factory(tmp_path / "data")
+    with ScanCloudClient(svc.url) as api:
+        api.create_survey(SurveyCreate(id="s1", velocity_m_per_ns=0.1))
+        for i in range(4):
+            api.post_frame(encode_frame(make_frame(seq0=i * 25, n=25)))
+        n_points = api.stats("s1").points
+    assert n_points > 0
+    sql = "SELECT count(*) AS n FROM v_points WHERE survey_id = 's1'"
+    online = json.loads(scancloud("sql", sql, "--url", svc.url, "--json").stdout)
+    assert online["rows"] == [[n_points]]
+    refused = subprocess.run(
+        [sys.executable, "-m", "cli.main", "sql", "DROP TABLE points", "--url", svc.url],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert refused.returncode == 2 and "SELECT" in refused.stdout
+    scancloud("export", "--survey", "s1", "--out", str(tmp_path / "online"), "--url", svc.url)
+    svc.stop()
+    dead_url = f"http://127.0.0.1:{free_port()}"
+    offline = json.loads(
+        scancloud(
+            "sql", sql, "--url", dead_url, "--data-dir", str(tmp_path / "data"), "--json"
+        ).stdout
+    )
+    assert offline["rows"] == [[n_points]]
+    scancloud(
+        "export",
+        "--survey",
+        "s1",
+        "--out",
+        str(tmp_path / "offline"),
+        "--url",
+        dead_url,
+        "--data-dir",
+        str(tmp_path / "data"),
+    )
+    for where in ("online", "offline"):
+        folder = tmp_path / where / "points" / "survey=s1"
+        table = pq.read_table(folder)
+        assert table.num_rows == n_points
+        got = duckdb.sql(
+            f"SELECT count(*), count(DISTINCT id), any_value(survey) FROM read_parquet("
+            f"'{tmp_path / where}/points/*/*.parquet', hive_partitioning = true)"
+        ).fetchall()
+        assert got == [(n_points, n_points, "s1")]
