@@ -429,7 +429,9 @@ def analyse(
     if state.background is not None and state.background.shape[0] != ns:
         raise ValueError(f"cart changed its trace length from {state.background.shape[0]} to {ns}")
     stacked = stack_traces(x, config.stack, state.tail if state.tail.size else None)
-    state.tail = x[-(config.stack - 1) :].copy() if config.stack > 1 else state.tail
+    if config.stack > 1:
+        recent = np.concatenate([state.tail, x]) if state.tail.size else x
+        state.tail = recent[-(config.stack - 1) :].copy()
     if config.dewow_ns:
         stacked = dewow(stacked, round(config.dewow_ns / acq.dt_ns))
     first_batch = state.background is None

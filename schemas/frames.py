@@ -131,11 +131,12 @@ def encode_frame(frame: AscanFrame) -> bytes:
         raise FrameError(
             RejectReason.BAD_SCHEMA, f"samples must be float32 or int16, got {samples.dtype}"
         )
+    if samples.ndim != 2:
+        raise FrameError(
+            RejectReason.BAD_SIZE, f"samples must be 2-D (traces, samples), got {samples.shape}"
+        )
     n, ns = samples.shape
-    columns = [
-        pa.array(np.asarray(getattr(frame, name), dtype=arrow.to_pandas_dtype()), type=arrow)
-        for name, arrow in _COLUMNS.items()
-    ]
+    columns = [_encode_column(frame, name, arrow, n) for name, arrow in _COLUMNS.items()]
     columns.append(pa.FixedSizeListArray.from_arrays(pa.array(samples.reshape(-1)), ns))
     metadata = {
         "scancloud.kind": FRAME_KIND,
@@ -157,6 +158,26 @@ def encode_frame(frame: AscanFrame) -> bytes:
     payload = sink.getvalue().to_pybytes()
     decode_frame(payload)  # a producer learns at once what the ingest would refuse
     return payload
+
+
+def _encode_column(frame: AscanFrame, name: str, arrow: pa.DataType, n: int) -> pa.Array:
+    """One per-trace column, refusing values that the cast would wrap or truncate."""
+    values = np.asarray(getattr(frame, name))
+    if values.shape != (n,):
+        raise FrameError(
+            RejectReason.BAD_SIZE, f"column {name} has shape {values.shape}, expected ({n},)"
+        )
+    target = np.dtype(arrow.to_pandas_dtype())
+    if target.kind in "iu":
+        info = np.iinfo(target)
+        if values.dtype.kind not in "iub" or (
+            n and (values.min() < info.min or values.max() > info.max)
+        ):
+            raise FrameError(
+                RejectReason.BAD_HEADER,
+                f"column {name} must hold integers in {info.min}..{info.max}",
+            )
+    return pa.array(values.astype(target, copy=False), type=arrow)
 
 
 def _read_batch(payload: bytes | memoryview) -> pa.RecordBatch:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 
 ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
-_ID_RE = re.compile(ID_PATTERN)
+_ID_RE = re.compile(ID_PATTERN.removeprefix("^").removesuffix("$"))
 
 
 class InvalidIdError(ValueError):
@@ -18,6 +18,6 @@ def check_id(value: str, what: str) -> str:
     Valid: 1-64 characters of letters, digits, ``_ . -``, starting with a letter or digit;
     so no ``/``, ``*`` or ``$`` can change the meaning of a Zenoh key or a file path.
     """
-    if not isinstance(value, str) or not _ID_RE.match(value):
+    if not isinstance(value, str) or not _ID_RE.fullmatch(value):
         raise InvalidIdError(f"{what} id {value!r} must match {ID_PATTERN}")
     return value

@@ -1,0 +1,158 @@
+"""Tests of migrations.runner on real DuckDB files: apply once, verify, refuse tampering."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import duckdb
+import pytest
+
+from migrations import runner
+from migrations.runner import (
+    Migration,
+    MigrationError,
+    applied_versions,
+    available_migrations,
+    current_version,
+    migrate,
+)
+
+TABLES = {"surveys", "carts", "segments", "ascans", "points", "analyses", "rewards"}
+VIEWS = {"v_points", "v_ascans", "v_surveys"}
+
+
+def _tables(con: duckdb.DuckDBPyConnection) -> set[str]:
+    rows = con.execute("SELECT table_name FROM duckdb_tables() WHERE NOT internal").fetchall()
+    return {r[0] for r in rows}
+
+
+def _views(con: duckdb.DuckDBPyConnection) -> set[str]:
+    rows = con.execute("SELECT view_name FROM duckdb_views() WHERE NOT internal").fetchall()
+    return {r[0] for r in rows}
+
+
+@pytest.fixture
+def db_path(tmp_path: Path) -> Path:
+    return tmp_path / "store.duckdb"
+
+
+def test_shipped_migrations_are_numbered_from_one() -> None:
+    migrations = available_migrations()
+    assert [m.version for m in migrations] == list(range(1, len(migrations) + 1))
+    assert migrations[0].name == "initial"
+    assert len(migrations[0].checksum) == 64
+
+
+def test_migrate_creates_the_schema_on_a_fresh_file(db_path: Path) -> None:
+    with duckdb.connect(str(db_path)) as con:
+        assert current_version(con) == 0
+        assert migrate(con) == [1]
+        assert _tables(con) == TABLES | {"schema_migrations"}
+        assert _views(con) == VIEWS
+        rows = con.execute("SELECT version, name, checksum FROM schema_migrations").fetchall()
+        assert rows == [(1, "initial", available_migrations()[0].checksum)]
+        assert current_version(con) == 1
+        # the views bind: they can be queried on the empty store
+        for view in VIEWS:
+            assert con.execute(f"SELECT count(*) FROM {view}").fetchone() == (0,)
+
+
+def test_migrate_again_applies_nothing(db_path: Path) -> None:
+    with duckdb.connect(str(db_path)) as con:
+        migrate(con)
+        assert migrate(con) == []
+        assert con.execute("SELECT count(*) FROM schema_migrations").fetchone() == (1,)
+
+
+def test_reopened_file_keeps_version_one(db_path: Path) -> None:
+    with duckdb.connect(str(db_path)) as con:
+        migrate(con)
+        con.execute(
+            "INSERT INTO surveys (id, velocity_m_per_ns, x_min_m, x_max_m, y_min_m, y_max_m, "
+            "max_depth_m) VALUES ('s1', 0.1, 0, 1, 0, 1, 2)"
+        )
+    with duckdb.connect(str(db_path)) as con:
+        assert current_version(con) == 1
+        assert applied_versions(con) == {1: available_migrations()[0].checksum}
+        assert migrate(con) == []
+        assert con.execute("SELECT id FROM surveys").fetchall() == [("s1",)]
+
+
+def test_tampered_checksum_is_refused(db_path: Path) -> None:
+    with duckdb.connect(str(db_path)) as con:
+        migrate(con)
+        con.execute("UPDATE schema_migrations SET checksum = 'x'")
+    with duckdb.connect(str(db_path)) as con, pytest.raises(MigrationError, match="changed"):
+        migrate(con)
+
+
+def test_changed_migration_file_is_refused(db_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    with duckdb.connect(str(db_path)) as con:
+        migrate(con)
+        edited = Migration(1, "initial", available_migrations()[0].sql + "\n-- edited\n")
+        monkeypatch.setattr(runner, "available_migrations", lambda: [edited])
+        with pytest.raises(MigrationError, match="1_initial changed"):
+            migrate(con)
+
+
+def test_unknown_version_in_store_is_refused(db_path: Path) -> None:
+    with duckdb.connect(str(db_path)) as con:
+        migrate(con)
+        con.execute("INSERT INTO schema_migrations (version, name, checksum) VALUES (7, 'x', 'y')")
+        with pytest.raises(MigrationError, match=r"\[7\]"):
+            migrate(con)
+
+
+def test_failed_migration_leaves_no_partial_state(
+    db_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    shipped = available_migrations()
+    broken = Migration(
+        len(shipped) + 1,
+        "broken",
+        "CREATE TABLE half_done (id INTEGER);\n"
+        "INSERT INTO half_done VALUES (1);\n"
+        "CREATE TABLE oops (id NOT_A_TYPE);\n",
+    )
+    monkeypatch.setattr(runner, "available_migrations", lambda: [*shipped, broken])
+    with duckdb.connect(str(db_path)) as con:
+        with pytest.raises(duckdb.Error, match="NOT_A_TYPE"):
+            migrate(con)
+        assert "half_done" not in _tables(con)
+        assert applied_versions(con) == {1: shipped[0].checksum}  # version 1 stays committed
+        assert _tables(con) >= TABLES
+    with duckdb.connect(str(db_path)) as con:  # and so it is on disk
+        assert "half_done" not in _tables(con)
+        assert current_version(con) == 1
+
+
+def test_failed_first_migration_leaves_an_empty_store(
+    db_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    broken = Migration(1, "broken", "CREATE TABLE half_done (id INTEGER);\nSELECT * FROM nowhere;")
+    monkeypatch.setattr(runner, "available_migrations", lambda: [broken])
+    with duckdb.connect(str(db_path)) as con:
+        with pytest.raises(duckdb.CatalogException):
+            migrate(con)
+        assert _tables(con) == {"schema_migrations"}
+        assert current_version(con) == 0
+    monkeypatch.undo()  # the shipped migrations again
+    with duckdb.connect(str(db_path)) as con:
+        assert migrate(con) == [1]  # a later good run starts from a clean slate
+
+
+def test_gap_in_migration_files_is_refused(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    sql_dir = tmp_path / "migrations" / "sql"
+    sql_dir.mkdir(parents=True)
+    (sql_dir / "0001_a.sql").write_text("SELECT 1;")
+    (sql_dir / "0003_c.sql").write_text("SELECT 1;")
+    (sql_dir / "notes.txt").write_text("ignored")
+
+    class _Files:
+        @staticmethod
+        def files(_package: str) -> Path:
+            return tmp_path / "migrations"
+
+    monkeypatch.setattr(runner, "resources", _Files)
+    with pytest.raises(MigrationError, match=r"\[1, 3\]"):
+        runner.available_migrations()
