@@ -1,0 +1,262 @@
+"""Process helpers shared by the benchmarks: free ports, the service as a child, the machine.
+
+Everything runs on 127.0.0.1. A benchmark starts its children inside ``try``/``finally`` and
+stops them with :meth:`Service.stop` and :func:`stop_process`, so none outlives it, even on
+error. The service's output goes to a log file that is kept (and named in the error) only
+when something fails.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager, suppress
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from clients.rest import ApiError
+
+LOOPBACK = "127.0.0.1"
+READY_TIMEOUT_S = 60.0
+STOP_TIMEOUT_S = 30.0
+LOG_TAIL_LINES = 30
+
+
+class BenchError(RuntimeError):
+    """A benchmark could not measure what it set out to (a child died, a count is short)."""
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago (the OS picks it: bind to port 0)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((LOOPBACK, 0))
+        return int(s.getsockname()[1])
+
+
+def machine_info() -> dict[str, Any]:
+    """What the figures were measured on: cores, CPU model, date, versions."""
+    model = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        nproc = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        nproc = os.cpu_count() or 1
+    return {
+        "nproc": nproc,
+        "cpu": model,
+        "date": datetime.now().astimezone().isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "load_avg_1m": load_avg(),
+    }
+
+
+def load_avg() -> float | None:
+    """The 1-minute load average (other work on the machine skews every figure)."""
+    return round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
+
+
+def print_machine(console: Console, info: Mapping[str, Any], title: str) -> None:
+    console.print(
+        f"[bold]{title}[/bold]  {info['date']}  |  {info['nproc']} cores ({info['cpu']})  |  "
+        f"Python {info['python']}  |  load avg (1 min) at start {info['load_avg_1m']}"
+    )
+
+
+def percentiles_ms(seconds: list[float] | np.ndarray) -> dict[str, float]:
+    """p50, p90, p99, mean and max of durations given in seconds, in milliseconds."""
+    ms = np.asarray(seconds, dtype=np.float64) * 1e3
+    p50, p90, p99 = np.percentile(ms, [50, 90, 99])
+    return {
+        "p50_ms": float(p50),
+        "p90_ms": float(p90),
+        "p99_ms": float(p99),
+        "mean_ms": float(ms.mean()),
+        "max_ms": float(ms.max()),
+    }
+
+
+def figures_table(title: str, columns: list[str], rows: list[list[str]]) -> Table:
+    table = Table(*columns, title=title, title_justify="left")
+    for row in rows:
+        table.add_row(*row)
+    return table
+
+
+def _log_dir() -> Path:
+    path = Path(tempfile.gettempdir()) / "scancloud-bench-logs"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+class Service:
+    """``scancloud serve`` as a child process on free loopback ports, with its log on file.
+
+    Parameters
+    ----------
+    data_dir : Path
+        The store folder (DuckDB file and ``raw/``).
+    name : str
+        Names the log file.
+    env : mapping, optional
+        Extra environment (``SCANCLOUD_*`` settings).
+    """
+
+    def __init__(self, data_dir: Path, name: str, env: Mapping[str, str] | None = None) -> None:
+        self.data_dir = Path(data_dir)
+        self.port = free_port()
+        self.zenoh_port = free_port()
+        self.url = f"http://{LOOPBACK}:{self.port}"
+        self.zenoh_endpoint = f"tcp/{LOOPBACK}:{self.zenoh_port}"
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        self.log_path = _log_dir() / f"{name}-service-{stamp}-{os.getpid()}.log"
+        self._env = dict(env or {})
+        self._log = None
+        self.proc: subprocess.Popen | None = None
+
+    def start(self) -> None:
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", **self._env}
+        self._log = self.log_path.open("wb")
+        # cwd is the (empty) parent of the data dir: no stray .env or same-named module there
+        self.proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "cli.main",
+                "serve",
+                "--host",
+                LOOPBACK,
+                "--port",
+                str(self.port),
+                "--data-dir",
+                str(self.data_dir),
+                "--zenoh-listen",
+                self.zenoh_endpoint,
+            ],
+            cwd=self.data_dir.parent,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+        )
+
+    def log_tail(self, lines: int = LOG_TAIL_LINES) -> str:
+        try:
+            text = self.log_path.read_text(errors="replace")
+        except OSError:
+            return "(no log)"
+        return "\n".join(text.splitlines()[-lines:])
+
+    def failure(self, what: str) -> BenchError:
+        """An error that names the log (kept) and quotes its last lines."""
+        return BenchError(
+            f"{what}\nservice log: {self.log_path}\n--- last lines ---\n{self.log_tail()}"
+        )
+
+    def check_alive(self) -> None:
+        if self.proc is None or self.proc.poll() is not None:
+            code = None if self.proc is None else self.proc.returncode
+            raise self.failure(f"the service process exited (code {code})")
+
+    @contextmanager
+    def guard(self, what: str) -> Iterator[None]:
+        """Turn a failed HTTP exchange with the service into a BenchError naming its log."""
+        try:
+            yield
+        except httpx.TransportError as exc:
+            if self.proc is not None:
+                # a dying service resets its connections just before it exits
+                with suppress(subprocess.TimeoutExpired):
+                    self.proc.wait(2.0)
+            self.check_alive()
+            raise self.failure(f"{what}: the service did not answer ({exc!r})") from None
+        except (ApiError, httpx.HTTPStatusError) as exc:  # an error response
+            raise self.failure(f"{what}: {exc}") from None
+
+    def wait_ready(self, http: httpx.Client, timeout_s: float = READY_TIMEOUT_S) -> float:
+        """Poll ``/readyz`` until it answers 200; returns the seconds it took."""
+        started = time.monotonic()
+        deadline = started + timeout_s
+        while True:
+            self.check_alive()
+            try:
+                if http.get(f"{self.url}/readyz", timeout=2.0).status_code == 200:
+                    return time.monotonic() - started
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline:
+                raise self.failure(f"the service was not ready within {timeout_s:g} s")
+            time.sleep(0.1)
+
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> int | None:
+        """SIGINT (uvicorn's graceful stop: the ingest flushes), then SIGKILL after the timeout."""
+        proc = self.proc
+        if proc is not None and proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(10)
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+        return None if proc is None else proc.returncode
+
+    def discard_log(self) -> None:
+        """Remove the log after a successful run (it is kept when anything failed)."""
+        self.log_path.unlink(missing_ok=True)
+
+
+def stop_process(proc: Any, timeout_s: float = 5.0) -> None:
+    """Stop a ``multiprocessing`` child: wait a little, then terminate, then kill."""
+    if proc is None or proc.pid is None:
+        return
+    proc.join(timeout_s)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join(timeout_s)
+    if proc.is_alive():
+        proc.kill()
+        proc.join(timeout_s)
+
+
+def recv(conn: Any, timeout_s: float, what: str, alive: Any = None) -> Any:
+    """The next message on a pipe; BenchError after ``timeout_s`` or when ``alive()`` fails.
+
+    ``alive`` is called about every 0.25 s while waiting (it raises to abort).
+    """
+    deadline = time.monotonic() + timeout_s
+    while True:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise BenchError(f"timed out after {timeout_s:g} s waiting for {what}")
+        try:
+            if conn.poll(min(0.25, remaining)):
+                msg = conn.recv()
+                if isinstance(msg, tuple) and msg and msg[0] == "error":
+                    raise BenchError(f"{what}: child reported an error: {msg[1]}")
+                return msg
+        except (EOFError, OSError):
+            raise BenchError(f"{what}: the child process closed its pipe (it died)") from None
+        if alive is not None:
+            alive()
