@@ -10,7 +10,7 @@ The chain, applied per cart with the traces in sequence order:
 4. Hilbert envelope ``|m_a| = sqrt(m**2 + H{m}**2)`` (Eq. 3 with the squares the paper drops);
 5. mute of the direct-wave window and of everything before time zero;
 6. optional time gain;
-7. normalisation by the cart's direct-wave reference amplitude, so the threshold ``h`` and
+7. normalisation by the cart's direct-wave reference amplitude (its first trace), so ``h`` and
    ``r_amp`` mean the same in every medium;
 8. picking of up to ``k`` local envelope maxima above ``h`` with parabolic sub-sample refinement;
 9. two-way time from the time-zero sample and depth from the medium velocity with the Tx-Rx
@@ -106,7 +106,7 @@ class CartState:
     background : numpy.ndarray or None
         float64 (n_samples,), the running mean trace; None before the first batch.
     reference : float
-        Direct-wave reference amplitude (peak of ``|background|`` in the direct-wave window).
+        Direct-wave reference amplitude: peak of the first trace inside the direct-wave window.
     tail : numpy.ndarray
         float32 (<= stack - 1, n_samples), the last traces, for lateral stacking.
     n_traces : int
@@ -254,8 +254,9 @@ def running_background(
     span : int
         Span of the moving mean, traces; the weight of a new trace is ``w = 2 / (span + 1)``.
     initial : numpy.ndarray or None
-        float (n_samples,), the background before the first trace; None starts from the mean
-        of ``traces`` (the first batch of a cart).
+        float (n_samples,), the background before the first trace; None starts from the first
+        trace itself (a cart's first batch), so the result never depends on how a cart's
+        traces were split into batches.
     block : int
         Traces per matrix product (speed only; the result does not depend on it).
 
@@ -276,7 +277,7 @@ def running_background(
     """
     x = np.asarray(traces, dtype=np.float32)
     n = x.shape[0]
-    y = x.mean(axis=0, dtype=np.float64) if initial is None else np.asarray(initial, np.float64)
+    y = np.asarray(x[0] if initial is None else initial, np.float64)
     w = 2.0 / (span + 1.0)
     k = np.arange(block)
     lag = k[:, None] - k[None, :]
@@ -434,10 +435,9 @@ def analyse(
         state.tail = recent[-(config.stack - 1) :].copy()
     if config.dewow_ns:
         stacked = dewow(stacked, round(config.dewow_ns / acq.dt_ns))
-    first_batch = state.background is None
+    if state.background is None:  # a cart's first trace sets its direct-wave reference
+        state.reference = direct_wave_reference(stacked[0], acq, config.mute_periods)
     bg, state.background = running_background(stacked, config.background_span, state.background)
-    if first_batch:
-        state.reference = direct_wave_reference(state.background, acq, config.mute_periods)
     stacked = stacked - bg  # a new array: the caller keeps its raw traces
     env = envelope(stacked)
     t_ns = (np.arange(ns) - acq.time_zero_sample) * acq.dt_ns

@@ -86,6 +86,12 @@ class _Prepared:
 _STOP = object()
 
 
+def _gather(parts: list[np.ndarray], order: np.ndarray | None) -> np.ndarray:
+    """Concatenate per-frame arrays, then pick ``order`` (None: all, as they are; one copy)."""
+    whole = np.concatenate(parts) if len(parts) > 1 else np.asarray(parts[0])
+    return whole if order is None else whole[order]
+
+
 class IngestPipeline:
     """Turns submitted frames into committed ScanCloud batches (see the module docstring)."""
 
@@ -115,6 +121,7 @@ class IngestPipeline:
             threading.Thread(target=self._commit_loop, name="ingest-commit", daemon=True),
         ]
         self.failed: BaseException | None = None
+        self._sample_view = False
 
     # -- public -------------------------------------------------------------------------
     def start(self) -> None:
@@ -135,10 +142,16 @@ class IngestPipeline:
         return self._queue.qsize()
 
     def submit(self, payload: bytes, key: str | None = None, wait: bool = False) -> Future | None:
-        """Queue one frame (blocks while the queue is full); a future if ``wait``."""
+        """Decode and queue one frame (blocks while the queue is full); a future if ``wait``.
+
+        Decoding and validation run in the caller's thread (the Zenoh source or an HTTP worker),
+        so a bad frame is rejected before it takes a place in the queue.
+        """
         future: Future | None = Future() if wait else None
         self.metrics.frames_received.inc()
-        self._queue.put(_Submission(bytes(payload), key, future))
+        decoded = self._decode(_Submission(bytes(payload), key, future))
+        if decoded is not None:
+            self._queue.put(decoded)
         return future
 
     # -- prepare thread -----------------------------------------------------------------
@@ -174,10 +187,18 @@ class IngestPipeline:
         while True:
             if item is _STOP:
                 return pending, True, received_at
-            decoded = self._decode(item)
-            if decoded is not None:
-                pending.append(decoded)
-                traces += decoded.frame.n_traces
+            if self._survey(item.frame.survey) is None:
+                self._reject(
+                    item.future,
+                    item.frame.survey,
+                    item.frame.cart,
+                    FrameError(
+                        RejectReason.UNKNOWN_SURVEY, f"survey {item.frame.survey!r} does not exist"
+                    ),
+                )
+            else:
+                pending.append(item)
+                traces += item.frame.n_traces
             remaining = deadline - time.monotonic()
             if traces >= self.config.batch_traces or remaining <= 0:
                 return pending, False, received_at
@@ -196,10 +217,6 @@ class IngestPipeline:
                 raise FrameError(
                     RejectReason.KEY_MISMATCH,
                     f"frame of {frame.survey}/{frame.cart} published on key {sub.key}",
-                )
-            if self._survey(frame.survey) is None:
-                raise FrameError(
-                    RejectReason.UNKNOWN_SURVEY, f"survey {frame.survey!r} does not exist"
                 )
         except FrameError as exc:
             self._reject(sub.future, survey, cart, exc)
@@ -299,11 +316,12 @@ class IngestPipeline:
         if idx.size == 0:
             return
         f0 = frames[0]
+        order = None if idx.size == seq.size and bool(np.all(idx[1:] > idx[:-1])) else idx
         cols = {
-            name: np.concatenate([getattr(f, name) for f in frames])[idx]
+            name: _gather([getattr(f, name) for f in frames], order)
             for name in ("seq", "t_s", "x_m", "y_m", "heading_rad", "stacks")
         }
-        samples = np.concatenate([f.samples for f in frames])[idx]
+        samples = _gather([f.samples for f in frames], order)
         info = self._surveys[survey]
         acq = Acquisition(
             f0.dt_ns,
@@ -447,8 +465,9 @@ class IngestPipeline:
         try:
             if write.n_traces:
                 commit_batch(self._commit_cur, self.store.raw_dir, write)
-                if write.segments:
+                if write.segments and not self._sample_view:
                     self.store.ensure_sample_view()
+                    self._sample_view = True
         except Exception as exc:
             log.exception("batch commit failed; %d traces not stored", write.n_traces)
             self.metrics.batches_failed.inc()

@@ -171,10 +171,10 @@ def test_background_equals_the_recursion(block: int, span: int) -> None:
     np.testing.assert_allclose(final, want_final, rtol=1e-5, atol=1e-5)
 
 
-def test_background_without_initial_starts_from_the_mean() -> None:
-    want_before, want_final = _ema_loop(X5, 3, X5.mean(axis=0))
+def test_background_without_initial_starts_from_the_first_trace() -> None:
+    want_before, want_final = _ema_loop(X5, 3, X5[0])
     before, final = running_background(X5, 3, None, block=2)
-    np.testing.assert_array_equal(before[0], X5.mean(axis=0).astype(np.float32))
+    np.testing.assert_array_equal(before[0], X5[0].astype(np.float32))
     np.testing.assert_allclose(before, want_before, rtol=1e-6)
     np.testing.assert_allclose(final, want_final, rtol=1e-6)
 
@@ -427,6 +427,22 @@ def test_analyse_state_carries_across_calls(stack: int, cut: int) -> None:
     np.testing.assert_allclose(two_state.background, one_state.background, rtol=1e-5, atol=1e-6)
     assert two_state.reference == one_state.reference
     assert two_state.n_traces == one_state.n_traces == 40 + N
+
+
+@pytest.mark.parametrize("cut", [1, 77, 161])
+def test_analyse_from_a_fresh_cart_does_not_depend_on_batching(cut: int) -> None:
+    cfg = AmplitudeConfig(k_peaks=3, threshold=0.15, stack=2)
+    traces = _traces()
+    one_state, two_state = CartState(), CartState()
+    one = analyse(traces.copy(), ACQ, cfg, one_state)
+    first = analyse(traces[:cut].copy(), ACQ, cfg, two_state)
+    two = _concat(first, analyse(traces[cut:].copy(), ACQ, cfg, two_state), cut)
+    assert len(one) > 50
+    np.testing.assert_array_equal(two.trace, one.trace)
+    np.testing.assert_array_equal(two.rank, one.rank)
+    np.testing.assert_allclose(two.twt_ns, one.twt_ns, atol=1e-3)
+    np.testing.assert_allclose(two.amplitude, one.amplitude, rtol=1e-4, atol=1e-5)
+    assert two_state.reference == one_state.reference
 
 
 def test_analyse_refuses_a_change_of_trace_length() -> None:
