@@ -19,6 +19,7 @@ The chain, applied per cart with the traces in sequence order:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -146,6 +147,52 @@ class Picks:
     def __len__(self) -> int:
         return int(self.trace.shape[0])
 
+    @classmethod
+    def concat(cls, parts: list[Picks], offsets: list[int] | np.ndarray) -> Picks:
+        """Join the picks of consecutive chunks; chunk ``i`` starts at trace ``offsets[i]``."""
+        return cls(
+            trace=np.concatenate([p.trace + off for p, off in zip(parts, offsets, strict=True)]),
+            rank=np.concatenate([p.rank for p in parts]),
+            twt_ns=np.concatenate([p.twt_ns for p in parts]),
+            depth_m=np.concatenate([p.depth_m for p in parts]),
+            amplitude=np.concatenate([p.amplitude for p in parts]),
+        )
+
+
+def envelope_power(traces: np.ndarray) -> np.ndarray:
+    """Squared envelope of real traces, ``abs(scipy.signal.hilbert(traces, axis=-1)) ** 2``.
+
+    Parameters
+    ----------
+    traces : numpy.ndarray
+        float32 or float64 (n_traces, n_samples), time last.
+
+    Returns
+    -------
+    numpy.ndarray
+        Same shape and dtype (float32 for integer input), ``>= 0``.
+
+    Notes
+    -----
+    ``|m_a|^2 = m^2 + H{m}^2``. The Hilbert transform is computed with one real FFT and one
+    inverse real FFT, ``H{m} = irfft(-1j * rfft(m))`` with the DC and Nyquist bins zeroed,
+    which equals the imaginary part of scipy's analytic signal and costs about half of its
+    complex transforms.
+    """
+    x = np.asarray(traces)
+    if not np.issubdtype(x.dtype, np.floating):
+        x = x.astype(np.float32)
+    n = x.shape[-1]
+    spectrum = sp_fft.rfft(x, axis=-1)
+    spectrum[..., 0] = 0
+    if n % 2 == 0:
+        spectrum[..., -1] = 0
+    spectrum *= np.asarray(-1j, dtype=spectrum.dtype)
+    h = sp_fft.irfft(spectrum, n=n, axis=-1, overwrite_x=True).astype(x.dtype, copy=False)
+    np.multiply(h, h, out=h)
+    h += x * x
+    return h
+
 
 def envelope(traces: np.ndarray) -> np.ndarray:
     """Envelope of real traces, ``abs(scipy.signal.hilbert(traces, axis=-1))``.
@@ -162,10 +209,8 @@ def envelope(traces: np.ndarray) -> np.ndarray:
 
     Notes
     -----
-    ``|m_a| = sqrt(m**2 + H{m}**2)``. The Hilbert transform is computed with one real FFT
-    and one inverse real FFT, ``H{m} = irfft(-1j * rfft(m))`` with the DC and Nyquist bins
-    zeroed, which equals the imaginary part of scipy's analytic signal and costs about half
-    of its complex transforms.
+    ``|m_a| = sqrt(m**2 + H{m}**2)`` (Eq. 3 of the paper with its squares restored), the root
+    of :func:`envelope_power`.
 
     Examples
     --------
@@ -173,19 +218,8 @@ def envelope(traces: np.ndarray) -> np.ndarray:
     >>> bool(np.allclose(envelope(3 * np.cos(2 * np.pi * 8 * t / 256))[None], 3))
     True
     """
-    x = np.asarray(traces)
-    if not np.issubdtype(x.dtype, np.floating):
-        x = x.astype(np.float32)
-    n = x.shape[-1]
-    spectrum = sp_fft.rfft(x, axis=-1)
-    spectrum[..., 0] = 0
-    if n % 2 == 0:
-        spectrum[..., -1] = 0
-    spectrum *= np.asarray(-1j, dtype=spectrum.dtype)
-    h = sp_fft.irfft(spectrum, n=n, axis=-1, overwrite_x=True).astype(x.dtype, copy=False)
-    np.multiply(h, h, out=h)
-    h += x * x
-    return np.sqrt(h, out=h)
+    power = envelope_power(traces)
+    return np.sqrt(power, out=power)
 
 
 def stack_traces(traces: np.ndarray, beta: int, tail: np.ndarray | None = None) -> np.ndarray:
@@ -242,8 +276,27 @@ def dewow(traces: np.ndarray, window_samples: int) -> np.ndarray:
     return x - uniform_filter1d(x, size=max(int(window_samples), 1), axis=-1, mode="nearest")
 
 
+@functools.lru_cache(maxsize=32)
+def _ema_operators(span: int, block: int) -> tuple[np.ndarray, np.ndarray]:
+    """``L[k, j] = w (1 - w)^(k - j)`` (k >= j) and ``(1 - w)^(k + 1)`` for one block size."""
+    w = 2.0 / (span + 1.0)
+    k = np.arange(block)
+    lag = k[:, None] - k[None, :]
+    lower = np.where(lag >= 0, w * (1.0 - w) ** np.maximum(lag, 0), 0.0).astype(np.float32)
+    decay = ((1.0 - w) ** (k + 1)).astype(np.float32)[:, None]
+    lower.flags.writeable = False
+    decay.flags.writeable = False
+    return lower, decay
+
+
 def running_background(
-    traces: np.ndarray, span: int, initial: np.ndarray | None, block: int = 32
+    traces: np.ndarray,
+    span: int,
+    initial: np.ndarray | None,
+    block: int = 32,
+    *,
+    subtract: bool = False,
+    out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Background trace before each trace: an exponential moving mean over ``span`` traces.
 
@@ -259,12 +312,16 @@ def running_background(
         traces were split into batches.
     block : int
         Traces per matrix product (speed only; the result does not depend on it).
+    subtract : bool
+        Return ``traces - background`` instead of the background (one pass, no temporary).
+    out : numpy.ndarray, optional
+        float32 (n_traces, n_samples) to write the result into.
 
     Returns
     -------
     background : numpy.ndarray
-        float32 (n_traces, n_samples), the background to subtract from each trace (built from
-        the traces before it only).
+        float32 (n_traces, n_samples), the background of each trace (built from the traces
+        before it only), or the traces minus it when ``subtract``.
     final : numpy.ndarray
         float64 (n_samples,), the background after the last trace, to carry over.
 
@@ -277,22 +334,22 @@ def running_background(
     """
     x = np.asarray(traces, dtype=np.float32)
     n = x.shape[0]
-    y = np.asarray(x[0] if initial is None else initial, np.float64)
-    w = 2.0 / (span + 1.0)
-    k = np.arange(block)
-    lag = k[:, None] - k[None, :]
-    lower = np.where(lag >= 0, w * (1.0 - w) ** np.maximum(lag, 0), 0.0)
-    lower = lower.astype(np.float32)
-    decay = (1.0 - w) ** (k + 1)
-    before = np.empty(x.shape, np.float32)
+    y = np.asarray(x[0] if initial is None else initial, np.float32)
+    lower, decay = _ema_operators(span, block)
+    result = np.empty(x.shape, np.float32) if out is None else out
     for s in range(0, n, block):
         xb = x[s : s + block]
         b = xb.shape[0]
-        yb = (lower[:b, :b] @ xb) + decay[:b, None] * y
-        before[s] = y
-        before[s + 1 : s + b] = yb[:-1]
+        yb = lower[:b, :b] @ xb
+        yb += decay[:b] * y
+        if subtract:
+            np.subtract(xb[0], y, out=result[s])
+            np.subtract(xb[1:], yb[:-1], out=result[s + 1 : s + b])
+        else:
+            result[s] = y
+            result[s + 1 : s + b] = yb[:-1]
         y = yb[-1]
-    return before, np.array(y, dtype=np.float64)
+    return result, np.array(y, dtype=np.float64)
 
 
 def direct_wave_window_ns(acq: Acquisition, mute_periods: float) -> tuple[float, float]:
@@ -360,15 +417,20 @@ def pick_peaks(amplitude: np.ndarray, k: int, threshold: float) -> tuple[np.ndar
     """
     e = np.asarray(amplitude)
     n, ns = e.shape
-    v = np.zeros_like(e)
-    inner = (e[:, 1:-1] > e[:, :-2]) & (e[:, 1:-1] >= e[:, 2:]) & (e[:, 1:-1] > threshold)
-    v[:, 1:-1] = np.where(inner, e[:, 1:-1], 0)
+    if ns < 3:  # no interior sample, so no local maximum
+        empty = np.empty(0, np.int64)
+        return empty, empty.astype(np.uint8), empty.astype(np.float64), empty.astype(np.float32)
+    mid = e[:, 1:-1]
+    inner = mid > threshold
+    inner &= mid > e[:, :-2]
+    inner &= mid >= e[:, 2:]
+    v = mid * inner  # local maxima above the threshold, 0 elsewhere; column j is sample j + 1
     rows = np.arange(n)
     idx = np.empty((n, k), np.int64)
     val = np.empty((n, k), e.dtype)
     for j in range(k):
         i = v.argmax(axis=-1)
-        idx[:, j] = i
+        idx[:, j] = i + 1
         val[:, j] = v[rows, i]
         v[rows, i] = 0
     keep = val > threshold
@@ -403,10 +465,106 @@ def depth_from_twt(twt_ns: np.ndarray, velocity_m_per_ns: float, offset_m: float
     return np.sqrt(np.maximum(half_path**2 - (0.5 * offset_m) ** 2, 0.0)).astype(np.float32)
 
 
+def clean_traces(
+    traces: np.ndarray,
+    acq: Acquisition,
+    config: AmplitudeConfig,
+    state: CartState,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Steps 1-3 of the chain: lateral stack, dewow, background removal (stateful).
+
+    Parameters
+    ----------
+    traces : numpy.ndarray
+        float32 or int16 (n_traces, n_samples), in acquisition order, following the traces
+        that ``state`` has seen.
+    acq : Acquisition
+        Time sampling, antenna and medium velocity.
+    config : AmplitudeConfig
+        Operating parameters.
+    state : CartState
+        Carried state of the cart; updated in place (the first trace of a cart sets its
+        direct-wave reference).
+    out : numpy.ndarray, optional
+        float32 (n_traces, n_samples) to write the result into (a slice of a batch).
+
+    Returns
+    -------
+    numpy.ndarray
+        float32 (n_traces, n_samples), ``out`` or a new array (``traces`` is left as it was).
+    """
+    x = np.asarray(traces, dtype=np.float32)
+    n, ns = x.shape
+    if state.background is not None and state.background.shape[0] != ns:
+        raise ValueError(f"cart changed its trace length from {state.background.shape[0]} to {ns}")
+    stacked = stack_traces(x, config.stack, state.tail if state.tail.size else None)
+    if config.stack > 1:
+        recent = np.concatenate([state.tail, x]) if state.tail.size else x
+        state.tail = recent[-(config.stack - 1) :].copy()
+    if config.dewow_ns:
+        stacked = dewow(stacked, round(config.dewow_ns / acq.dt_ns))
+    if state.background is None:
+        state.reference = direct_wave_reference(stacked[0], acq, config.mute_periods)
+    cleaned, state.background = running_background(
+        stacked, config.background_span, state.background, subtract=True, out=out
+    )
+    state.n_traces += n
+    return cleaned
+
+
+def pick_points(
+    cleaned: np.ndarray, acq: Acquisition, config: AmplitudeConfig, reference: float
+) -> Picks:
+    """Steps 4-9 of the chain: envelope, mute, gain, peaks, time and depth (stateless).
+
+    Each trace is treated on its own, so chunks of a batch can be picked in parallel.
+
+    Parameters
+    ----------
+    cleaned : numpy.ndarray
+        float32 (n_traces, n_samples), output of :func:`clean_traces`.
+    acq : Acquisition
+        Time sampling, antenna and medium velocity.
+    config : AmplitudeConfig
+        Operating parameters.
+    reference : float
+        The cart's direct-wave reference amplitude (``CartState.reference``).
+
+    Returns
+    -------
+    Picks
+        Points with ``trace`` indexing the rows of ``cleaned``.
+
+    Notes
+    -----
+    Peaks are found on the envelope power ``|m_a|^2`` against ``(h * reference)^2`` (the same
+    maxima, without a square root over the whole batch); only the picked values are rooted.
+    """
+    ns = cleaned.shape[1]
+    power = envelope_power(cleaned)
+    t_ns = (np.arange(ns) - acq.time_zero_sample) * acq.dt_ns
+    _, mute_end = direct_wave_window_ns(acq, config.mute_periods)
+    first = int(np.searchsorted(t_ns, max(mute_end, 0.0), side="right"))
+    power[:, :first] = 0
+    if config.gain_power:
+        t_ref = max(mute_end, acq.dt_ns)
+        power *= (np.maximum(t_ns, t_ref) / t_ref).astype(np.float32) ** (2 * config.gain_power)
+    start = max(first - 1, 0)  # the muted samples hold no peak: search from the mute on
+    level = np.float32((config.threshold * reference) ** 2)
+    trace, rank, sample, value = pick_peaks(power[:, start:], config.k_peaks, level)
+    amplitude = (np.sqrt(value) / np.float32(reference)).astype(np.float32)
+    twt = ((sample + start - acq.time_zero_sample) * acq.dt_ns).astype(np.float32)
+    depth = depth_from_twt(twt, acq.velocity_m_per_ns, acq.antenna_offset_m)
+    return Picks(trace=trace, rank=rank, twt_ns=twt, depth_m=depth, amplitude=amplitude)
+
+
 def analyse(
     traces: np.ndarray, acq: Acquisition, config: AmplitudeConfig, state: CartState
 ) -> Picks:
-    """Run the amplitude analysis on consecutive traces of one cart.
+    """Run the whole amplitude analysis on consecutive traces of one cart.
+
+    ``pick_points(clean_traces(traces, acq, config, state), acq, config, state.reference)``.
 
     Parameters
     ----------
@@ -425,31 +583,5 @@ def analyse(
     Picks
         The ScanCloud points of the batch.
     """
-    x = np.asarray(traces, dtype=np.float32)
-    n, ns = x.shape
-    if state.background is not None and state.background.shape[0] != ns:
-        raise ValueError(f"cart changed its trace length from {state.background.shape[0]} to {ns}")
-    stacked = stack_traces(x, config.stack, state.tail if state.tail.size else None)
-    if config.stack > 1:
-        recent = np.concatenate([state.tail, x]) if state.tail.size else x
-        state.tail = recent[-(config.stack - 1) :].copy()
-    if config.dewow_ns:
-        stacked = dewow(stacked, round(config.dewow_ns / acq.dt_ns))
-    if state.background is None:  # a cart's first trace sets its direct-wave reference
-        state.reference = direct_wave_reference(stacked[0], acq, config.mute_periods)
-    bg, state.background = running_background(stacked, config.background_span, state.background)
-    stacked = stacked - bg  # a new array: the caller keeps its raw traces
-    env = envelope(stacked)
-    t_ns = (np.arange(ns) - acq.time_zero_sample) * acq.dt_ns
-    _, mute_end = direct_wave_window_ns(acq, config.mute_periods)
-    env[:, : int(np.searchsorted(t_ns, max(mute_end, 0.0), side="right"))] = 0
-    if config.gain_power:
-        t_ref = max(mute_end, acq.dt_ns)
-        env *= (np.maximum(t_ns, t_ref) / t_ref).astype(np.float32) ** config.gain_power
-    state.n_traces += n
-    # pick on the raw envelope against the scaled threshold; normalise only the picks
-    trace, rank, sample, value = pick_peaks(env, config.k_peaks, config.threshold * state.reference)
-    value /= np.float32(state.reference)
-    twt = ((sample - acq.time_zero_sample) * acq.dt_ns).astype(np.float32)
-    depth = depth_from_twt(twt, acq.velocity_m_per_ns, acq.antenna_offset_m)
-    return Picks(trace=trace, rank=rank, twt_ns=twt, depth_m=depth, amplitude=value)
+    cleaned = clean_traces(traces, acq, config, state)
+    return pick_points(cleaned, acq, config, state.reference)

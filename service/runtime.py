@@ -24,12 +24,18 @@ class Runtime:
 
     @classmethod
     def open(cls, settings: ServiceSettings) -> Runtime:
-        store = Store(settings.db_path, settings.raw_dir, settings.duckdb_memory_limit)
+        store = Store(
+            settings.db_path,
+            settings.raw_dir,
+            settings.duckdb_memory_limit,
+            settings.duckdb_checkpoint_threshold,
+        )
         metrics = IngestMetrics()
         config = IngestConfig(
             batch_traces=settings.ingest_batch_traces,
             max_latency_s=settings.ingest_max_latency_ms / 1000.0,
             queue_frames=settings.ingest_queue_frames,
+            analysis_threads=settings.ingest_analysis_threads,
             amplitude=AmplitudeConfig(
                 k_peaks=settings.k_peaks,
                 threshold=settings.threshold,

@@ -23,9 +23,12 @@ class ServiceSettings(BaseSettings):
     zenoh_connect: list[str] = Field(default=[], description="Zenoh endpoints to connect to")
     zenoh_mode: str = Field(default="peer", description="Zenoh session mode: peer or client")
     zenoh_enabled: bool = Field(default=True, description="subscribe to A-scan frames over Zenoh")
-    ingest_batch_traces: int = Field(default=8192, ge=1, description="traces per commit at most")
+    ingest_batch_traces: int = Field(default=16384, ge=1, description="traces per commit at most")
     ingest_max_latency_ms: float = Field(
         default=100.0, gt=0, description="longest a received trace waits for its batch to commit"
+    )
+    ingest_analysis_threads: int = Field(
+        default=2, ge=1, le=64, description="threads that pick envelope peaks of a batch"
     )
     ingest_queue_frames: int = Field(default=256, ge=1, description="bounded ingest queue length")
     k_peaks: int = Field(default=3, ge=1, le=32, description="points kept per A-scan at most")
@@ -37,6 +40,9 @@ class ServiceSettings(BaseSettings):
     )
     query_timeout_s: float = Field(default=10.0, gt=0, description="time limit of one /v1/query")
     duckdb_memory_limit: str = Field(default="4GB", description="DuckDB memory_limit")
+    duckdb_checkpoint_threshold: str = Field(
+        default="256MB", description="WAL size that triggers a DuckDB checkpoint"
+    )
     log_level: str = Field(default="INFO")
 
     @property

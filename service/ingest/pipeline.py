@@ -1,33 +1,44 @@
 """The ingest pipeline: frames in, ScanCloud points and raw traces committed out.
 
-One path for every source (Zenoh subscriber, HTTP upload, file replay): ``submit`` puts the
-frame's bytes on a bounded queue (a full queue blocks the source, which is the back-pressure
-that reaches the cart through Zenoh's blocking congestion control). Two threads follow:
+One path for every source (Zenoh subscriber, HTTP upload, file replay): ``submit`` decodes and
+validates a frame in the caller's thread (a bad frame is rejected whole, with a reason) and
+puts it on a bounded queue (a full queue blocks the source, which is the back-pressure that
+reaches the cart through Zenoh's blocking congestion control). Three threads follow, each
+handing batches to the next in order through a queue of two:
 
-* the *prepare* thread decodes and validates frames (rejecting bad ones whole, with a reason),
-  batches them up to ``batch_traces`` or ``max_latency_s``, drops A-scans already stored,
-  runs the amplitude analysis per cart and builds the Arrow tables of the batch;
-* the *commit* thread seals the raw Parquet segments and commits the rows in one DuckDB
-  transaction (:mod:`service.store.writer`), batches in order.
+* *prepare* batches frames up to ``batch_traces`` or ``max_latency_s``, refuses frames of
+  unknown surveys, drops A-scans already stored, runs the amplitude analysis per cart (the
+  per-trace peak picking on ``analysis_threads`` threads) and builds the batch's Arrow tables;
+* *seal* writes the batch's raw Parquet segments (fsync + rename);
+* *commit* inserts the batch's rows in one DuckDB transaction (:mod:`service.store.writer`).
 
-A frame's submitter may wait on a future that resolves to a :class:`FrameAccepted` once the
-batch holding it committed, or to the :class:`FrameError` that rejected it.
+Sealing batch n + 1 overlaps committing batch n; both release the GIL. A frame's submitter may
+wait on a future that resolves to a :class:`FrameAccepted` once the batch holding it
+committed, or to the :class:`FrameError` that rejected it.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 import queue
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Future
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 import pyarrow as pa
 
-from scancloud.amplitude import Acquisition, AmplitudeConfig, CartState, Picks, analyse
+from scancloud.amplitude import (
+    Acquisition,
+    AmplitudeConfig,
+    CartState,
+    Picks,
+    clean_traces,
+    pick_points,
+)
 from scancloud.spatial import morton_key
 from schemas.api import FrameAccepted
 from schemas.frames import AscanFrame, FrameError, RejectReason, decode_frame
@@ -36,11 +47,12 @@ from service.ingest.metrics import IngestMetrics
 from service.store import raw_segments
 from service.store.database import Store
 from service.store.rows import fetch_one, fetch_value
-from service.store.writer import BatchWrite, SegmentWrite, commit_batch
+from service.store.writer import BatchWrite, SegmentWrite, commit_rows, seal_segments
 
 log = logging.getLogger(__name__)
 
 ZKEY_CELL_M = 0.05
+MIN_CHUNK_TRACES = 1024  # smaller chunks are not worth a thread hand-off
 RejectHook = Callable[[str | None, str | None, FrameError], None]
 
 
@@ -48,9 +60,10 @@ RejectHook = Callable[[str | None, str | None, FrameError], None]
 class IngestConfig:
     """Batching and analysis parameters of the pipeline."""
 
-    batch_traces: int = 8192
+    batch_traces: int = 16384
     max_latency_s: float = 0.1
     queue_frames: int = 256
+    analysis_threads: int = 2
     amplitude: AmplitudeConfig = field(default_factory=AmplitudeConfig)
 
 
@@ -81,6 +94,8 @@ class _Prepared:
     write: BatchWrite
     pending: list[_Pending]
     received_at: float
+    segment_rows: list[dict] | None = None
+    error: BaseException | None = None
 
 
 _STOP = object()
@@ -107,6 +122,7 @@ class IngestPipeline:
         self.metrics = metrics
         self.on_reject = on_reject
         self._queue: queue.Queue = queue.Queue(maxsize=config.queue_frames)
+        self._seals: queue.Queue = queue.Queue(maxsize=2)
         self._commits: queue.Queue = queue.Queue(maxsize=2)
         self._prepare_cur = store.cursor()
         self._commit_cur = store.cursor()
@@ -118,10 +134,12 @@ class IngestPipeline:
         self._next_point_id, self._next_segment_id = self._load_counters()
         self._threads = [
             threading.Thread(target=self._prepare_loop, name="ingest-prepare", daemon=True),
+            threading.Thread(target=self._seal_loop, name="ingest-seal", daemon=True),
             threading.Thread(target=self._commit_loop, name="ingest-commit", daemon=True),
         ]
         self.failed: BaseException | None = None
         self._sample_view = False
+        self._pool = ThreadPoolExecutor(max(1, config.analysis_threads), "ingest-analysis")
 
     # -- public -------------------------------------------------------------------------
     def start(self) -> None:
@@ -133,6 +151,7 @@ class IngestPipeline:
         self._queue.put(_STOP)
         for t in self._threads:
             t.join(timeout)
+        self._pool.shutdown(wait=True)
 
     @property
     def alive(self) -> bool:
@@ -167,12 +186,12 @@ class IngestPipeline:
             while not stopping:
                 pending, stopping, received_at = self._collect()
                 if pending:
-                    self._commits.put(self._prepare(pending, received_at))
+                    self._seals.put(self._prepare(pending, received_at))
         except BaseException as exc:  # the thread must not die silently
             log.exception("ingest prepare thread failed")
             self.failed = exc
         finally:
-            self._commits.put(_STOP)
+            self._seals.put(_STOP)
 
     def _collect(self) -> tuple[list[_Pending], bool, float]:
         """Block for the first frame, then gather until the batch is full or old enough."""
@@ -254,7 +273,7 @@ class IngestPipeline:
     def _high_water_mark(self, survey: str, cart: str) -> int:
         key = (survey, cart)
         if self._invalidate.is_set():
-            self._commits.join()
+            self._drain()
             self._hwm.clear()
             self._invalidate.clear()
         if key not in self._hwm:
@@ -268,7 +287,7 @@ class IngestPipeline:
 
     def _stored_seqs(self, survey: str, cart: str, seq: np.ndarray) -> np.ndarray:
         """Mask of ``seq`` already committed (waits for batches in flight first)."""
-        self._commits.join()
+        self._drain()
         rows = self._prepare_cur.execute(
             "SELECT seq FROM ascans WHERE survey_id = ? AND cart = ? AND seq BETWEEN ? AND ?",
             [survey, cart, int(seq.min()), int(seq.max())],
@@ -321,7 +340,9 @@ class IngestPipeline:
             name: _gather([getattr(f, name) for f in frames], order)
             for name in ("seq", "t_s", "x_m", "y_m", "heading_rad", "stacks")
         }
-        samples = _gather([f.samples for f in frames], order)
+        # in-order batches (the usual case) keep each frame's samples where decoding put them
+        parts = [f.samples for f in frames]
+        samples = parts if order is None else [_gather(parts, order)]
         info = self._surveys[survey]
         acq = Acquisition(
             f0.dt_ns,
@@ -332,7 +353,7 @@ class IngestPipeline:
         )
         state_key = (survey, cart, f0.n_samples, f0.dt_ns, f0.time_zero_sample)
         state = self._states.setdefault(state_key, CartState())
-        picks = analyse(samples, acq, self.config.amplitude, state)
+        picks = self._analyse(samples, acq, state)
         if (survey, cart) not in self._known_carts:
             self._known_carts.add((survey, cart))
             write.new_carts.append((survey, cart, state.reference))
@@ -346,6 +367,27 @@ class IngestPipeline:
         for p, c in zip(items, np.bincount(point_owner, minlength=len(items)), strict=True):
             p.points = int(c)
 
+    def _analyse(self, samples: list[np.ndarray], acq: Acquisition, state: CartState) -> Picks:
+        """The stateful cleaning in order, then the per-trace picking in parallel chunks."""
+        cfg = self.config.amplitude
+        n = sum(part.shape[0] for part in samples)
+        cleaned = np.empty((n, samples[0].shape[1]), np.float32)
+        offset = 0
+        for part in samples:
+            clean_traces(part, acq, cfg, state, out=cleaned[offset : offset + part.shape[0]])
+            offset += part.shape[0]
+        chunks = min(self.config.analysis_threads, max(1, n // MIN_CHUNK_TRACES))
+        if chunks == 1:
+            return pick_points(cleaned, acq, cfg, state.reference)
+        bounds = np.linspace(0, n, chunks + 1).astype(int)
+        ref = state.reference
+        futures = [
+            self._pool.submit(pick_points, cleaned[lo:hi], acq, cfg, ref)
+            for lo, hi in itertools.pairwise(bounds)
+        ]
+        parts = [f.result() for f in futures]
+        return Picks.concat(parts, bounds[:-1])
+
     def _add_segment(
         self,
         write: BatchWrite,
@@ -353,7 +395,7 @@ class IngestPipeline:
         cart: str,
         seg_id: int,
         cols: dict[str, np.ndarray],
-        samples: np.ndarray,
+        samples: list[np.ndarray],
         f0: AscanFrame,
     ) -> None:
         meta = {
@@ -371,11 +413,11 @@ class IngestPipeline:
             "id": seg_id,
             "survey_id": survey,
             "cart": cart,
-            "n_traces": int(samples.shape[0]),
+            "n_traces": int(cols["seq"].shape[0]),
             "first_seq": int(cols["seq"][0]),
             "last_seq": int(cols["seq"][-1]),
-            "n_samples": int(samples.shape[1]),
-            "sample_type": samples.dtype.name,
+            "n_samples": int(f0.n_samples),
+            "sample_type": f0.samples.dtype.name,
             "dt_ns": f0.dt_ns,
             "time_zero_sample": f0.time_zero_sample,
             "antenna_freq_hz": f0.antenna_freq_hz,
@@ -449,6 +491,27 @@ class IngestPipeline:
         )
 
     # -- commit thread ------------------------------------------------------------------
+    def _drain(self) -> None:
+        """Wait until every prepared batch is sealed and committed (or failed)."""
+        self._seals.join()
+        self._commits.join()
+
+    def _seal_loop(self) -> None:
+        """Write the raw segments of each batch, in order, ahead of its DuckDB commit."""
+        while True:
+            item = self._seals.get()
+            try:
+                if item is _STOP:
+                    self._commits.put(_STOP)
+                    return
+                try:
+                    item.segment_rows = seal_segments(self.store.raw_dir, item.write)
+                except Exception as exc:  # the commit thread reports it with the batch
+                    item.error = exc
+                self._commits.put(item)
+            finally:
+                self._seals.task_done()
+
     def _commit_loop(self) -> None:
         while True:
             item = self._commits.get()
@@ -463,8 +526,10 @@ class IngestPipeline:
         write = prepared.write
         started = time.perf_counter()
         try:
+            if prepared.error is not None:
+                raise prepared.error
             if write.n_traces:
-                commit_batch(self._commit_cur, self.store.raw_dir, write)
+                commit_rows(self._commit_cur, write, prepared.segment_rows or [])
                 if write.segments and not self._sample_view:
                     self.store.ensure_sample_view()
                     self._sample_view = True

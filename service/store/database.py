@@ -28,7 +28,13 @@ class Store:
     Use one :meth:`cursor` per thread; DuckDB connections are not shared between threads.
     """
 
-    def __init__(self, db_path: Path, raw_dir: Path, memory_limit: str = "4GB") -> None:
+    def __init__(
+        self,
+        db_path: Path,
+        raw_dir: Path,
+        memory_limit: str = "4GB",
+        checkpoint_threshold: str = "256MB",
+    ) -> None:
         self.db_path = Path(db_path)
         self.raw_dir = Path(raw_dir)
         self.db_path.parent.mkdir(parents=True, exist_ok=True)
@@ -36,6 +42,8 @@ class Store:
         self._con = duckdb.connect(str(self.db_path))
         self._lock = threading.Lock()
         self._con.execute(f"SET memory_limit = '{memory_limit}'")
+        # fewer, larger checkpoints: a WAL checkpoint inside an ingest commit costs 10x a commit
+        self._con.execute(f"SET checkpoint_threshold = '{checkpoint_threshold}'")
         self.applied = migrate(self._con)
         self.version = current_version(self._con)
         removed = raw_segments.remove_orphans(self.raw_dir, self.committed_segment_paths())

@@ -48,23 +48,42 @@ def segment_table(
     t_s: np.ndarray,
     x_m: np.ndarray,
     y_m: np.ndarray,
-    samples: np.ndarray,
+    samples: np.ndarray | list[np.ndarray],
     metadata: dict[str, str],
 ) -> pa.Table:
-    """The Arrow table of one segment: one row per trace, samples as a fixed-size list."""
-    n, ns = samples.shape
-    flat = pa.array(np.ascontiguousarray(samples).reshape(-1))
-    return pa.table(
-        {
-            "segment_id": pa.array(np.full(n, segment_id, np.int64)),
-            "seq": pa.array(seq, pa.int64()),
-            "t_s": pa.array(t_s, pa.float64()),
-            "x_m": pa.array(x_m, pa.float64()),
-            "y_m": pa.array(y_m, pa.float64()),
-            "samples": pa.FixedSizeListArray.from_arrays(flat, ns),
-        },
+    """The Arrow table of one segment: one row per trace, samples as a fixed-size list.
+
+    ``samples`` is (n, n_samples) or a list of consecutive (n_i, n_samples) parts, which
+    become chunks of the column without being copied.
+    """
+    parts = samples if isinstance(samples, list) else [samples]
+    n, ns = sum(p.shape[0] for p in parts), parts[0].shape[1]
+    item = pa.from_numpy_dtype(parts[0].dtype)
+    schema = pa.schema(
+        [
+            pa.field("segment_id", pa.int64(), nullable=False),
+            pa.field("seq", pa.int64(), nullable=False),
+            pa.field("t_s", pa.float64(), nullable=False),
+            pa.field("x_m", pa.float64(), nullable=False),
+            pa.field("y_m", pa.float64(), nullable=False),
+            pa.field("samples", pa.list_(pa.field("item", item, nullable=False), ns), False),
+        ],
         metadata=metadata,
     )
+    columns = [
+        pa.array(np.full(n, segment_id, np.int64)),
+        pa.array(seq, pa.int64()),
+        pa.array(t_s, pa.float64()),
+        pa.array(x_m, pa.float64()),
+        pa.array(y_m, pa.float64()),
+        pa.chunked_array(
+            [
+                pa.FixedSizeListArray.from_arrays(pa.array(np.ascontiguousarray(p).reshape(-1)), ns)
+                for p in parts
+            ]
+        ),
+    ]
+    return pa.Table.from_arrays(columns, schema=schema)  # required fields: no definition levels
 
 
 def write_segment(raw_dir: Path, relative_path: str, table: pa.Table) -> SegmentFile:

@@ -398,13 +398,7 @@ def _prime() -> CartState:
 
 
 def _concat(a: Picks, b: Picks, offset: int) -> Picks:
-    return Picks(
-        trace=np.concatenate([a.trace, b.trace + offset]),
-        rank=np.concatenate([a.rank, b.rank]),
-        twt_ns=np.concatenate([a.twt_ns, b.twt_ns]),
-        depth_m=np.concatenate([a.depth_m, b.depth_m]),
-        amplitude=np.concatenate([a.amplitude, b.amplitude]),
-    )
+    return Picks.concat([a, b], [0, offset])
 
 
 @pytest.mark.parametrize("stack", [1, 3])
