@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import os
 import platform
-import signal
-import socket
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Iterator, Mapping
@@ -27,23 +24,15 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from clients.local_service import LocalService, ServiceExitedError
 from clients.rest import ApiError
 
-LOOPBACK = "127.0.0.1"
 READY_TIMEOUT_S = 60.0
-STOP_TIMEOUT_S = 30.0
 LOG_TAIL_LINES = 30
 
 
 class BenchError(RuntimeError):
     """A benchmark could not measure what it set out to (a child died, a count is short)."""
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that was free a moment ago (the OS picks it: bind to port 0)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((LOOPBACK, 0))
-        return int(s.getsockname()[1])
 
 
 def machine_info() -> dict[str, Any]:
@@ -107,8 +96,8 @@ def _log_dir() -> Path:
     return path
 
 
-class Service:
-    """``scancloud serve`` as a child process on free loopback ports, with its log on file.
+class Service(LocalService):
+    """``scancloud serve`` as a child on free loopback ports, its log on file (kept on failure).
 
     Parameters
     ----------
@@ -121,59 +110,19 @@ class Service:
     """
 
     def __init__(self, data_dir: Path, name: str, env: Mapping[str, str] | None = None) -> None:
-        self.data_dir = Path(data_dir)
-        self.port = free_port()
-        self.zenoh_port = free_port()
-        self.url = f"http://{LOOPBACK}:{self.port}"
-        self.zenoh_endpoint = f"tcp/{LOOPBACK}:{self.zenoh_port}"
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        self.log_path = _log_dir() / f"{name}-service-{stamp}-{os.getpid()}.log"
-        self._env = dict(env or {})
-        self._log = None
-        self.proc: subprocess.Popen | None = None
-
-    def start(self) -> None:
-        self.data_dir.mkdir(parents=True, exist_ok=True)
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", **self._env}
-        self._log = self.log_path.open("wb")
-        # cwd is the (empty) parent of the data dir: no stray .env or same-named module there
-        self.proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "cli.main",
-                "serve",
-                "--host",
-                LOOPBACK,
-                "--port",
-                str(self.port),
-                "--data-dir",
-                str(self.data_dir),
-                "--zenoh-listen",
-                self.zenoh_endpoint,
-            ],
-            cwd=self.data_dir.parent,
-            env=env,
-            stdin=subprocess.DEVNULL,
-            stdout=self._log,
-            stderr=subprocess.STDOUT,
-        )
-
-    def log_tail(self, lines: int = LOG_TAIL_LINES) -> str:
-        try:
-            text = self.log_path.read_text(errors="replace")
-        except OSError:
-            return "(no log)"
-        return "\n".join(text.splitlines()[-lines:])
+        log = _log_dir() / f"{name}-service-{stamp}-{os.getpid()}.log"
+        super().__init__(data_dir, log_path=log, env=env)
 
     def failure(self, what: str) -> BenchError:
         """An error that names the log (kept) and quotes its last lines."""
         return BenchError(
-            f"{what}\nservice log: {self.log_path}\n--- last lines ---\n{self.log_tail()}"
+            f"{what}\nservice log: {self.log_path}\n--- last lines ---\n"
+            f"{self.log_tail(LOG_TAIL_LINES) or '(no log)'}"
         )
 
     def check_alive(self) -> None:
-        if self.proc is None or self.proc.poll() is not None:
+        if not self.alive:
             code = None if self.proc is None else self.proc.returncode
             raise self.failure(f"the service process exited (code {code})")
 
@@ -192,39 +141,17 @@ class Service:
         except (ApiError, httpx.HTTPStatusError) as exc:  # an error response
             raise self.failure(f"{what}: {exc}") from None
 
-    def wait_ready(self, http: httpx.Client, timeout_s: float = READY_TIMEOUT_S) -> float:
+    def wait_ready(self, timeout_s: float = READY_TIMEOUT_S) -> float:
         """Poll ``/readyz`` until it answers 200; returns the seconds it took."""
-        started = time.monotonic()
-        deadline = started + timeout_s
-        while True:
-            self.check_alive()
-            try:
-                if http.get(f"{self.url}/readyz", timeout=2.0).status_code == 200:
-                    return time.monotonic() - started
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline:
-                raise self.failure(f"the service was not ready within {timeout_s:g} s")
-            time.sleep(0.1)
-
-    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> int | None:
-        """SIGINT (uvicorn's graceful stop: the ingest flushes), then SIGKILL after the timeout."""
-        proc = self.proc
-        if proc is not None and proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(10)
-        if self._log is not None:
-            self._log.close()
-            self._log = None
-        return None if proc is None else proc.returncode
+        try:
+            return super().wait_ready(timeout_s)
+        except ServiceExitedError as exc:
+            raise self.failure(str(exc).split(";")[0]) from None
 
     def discard_log(self) -> None:
         """Remove the log after a successful run (it is kept when anything failed)."""
-        self.log_path.unlink(missing_ok=True)
+        if self.log_path is not None:
+            self.log_path.unlink(missing_ok=True)
 
 
 def stop_process(proc: Any, timeout_s: float = 5.0) -> None:

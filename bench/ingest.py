@@ -20,23 +20,21 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import httpx
 import numpy as np
 from rich.console import Console
 from rich.markup import escape
 
 from bench._procs import (
-    LOOPBACK,
     BenchError,
     Service,
     figures_table,
-    free_port,
     load_avg,
     machine_info,
     print_machine,
     recv,
     stop_process,
 )
+from clients.local_service import LOOPBACK, free_port
 
 FRAME_TRACES = 100
 N_SAMPLES = 512
@@ -245,8 +243,7 @@ def _end_to_end(
     from clients.rest import ScanCloudClient
     from schemas.api import SurveyCreate
 
-    with httpx.Client(timeout=10.0) as http:
-        ready_s = service.wait_ready(http)
+    ready_s = service.wait_ready()
     with ScanCloudClient(service.url) as api, service.guard("end-to-end ingest"):
         api.create_survey(
             SurveyCreate(

@@ -196,7 +196,7 @@ def rest(service: Service, survey: str, boxes: list[dict], warmup: list[dict]) -
         httpx.Client(base_url=service.url, timeout=30.0) as http,
         service.guard("REST queries"),
     ):
-        ready_s = service.wait_ready(http)
+        ready_s = service.wait_ready()
         for box in warmup:
             http.get(url, params={**box, "limit": LIMIT}).raise_for_status()
             http.get("/healthz").raise_for_status()

@@ -12,7 +12,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from clients.rest import ScanCloudClient
+from clients.local_service import LocalService
+from clients.rest import ApiError, ScanCloudClient
 from scancloud.scene import default_scene
 from workers.simulator import SimulatorSettings, plan
 
@@ -22,18 +23,6 @@ READY_TIMEOUT_S = 60.0
 def spawn(args: list[str]) -> subprocess.Popen:
     """Start ``scancloud <args>`` as a child process of this Python."""
     return subprocess.Popen([sys.executable, "-m", "cli.main", *args])
-
-
-def wait_ready(api: ScanCloudClient, proc: subprocess.Popen, timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not api.ready():
-        if proc.poll() is not None:
-            raise RuntimeError(
-                f"the service exited with code {proc.returncode} before it was ready"
-            )
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"the service was not ready within {timeout_s:g} s")
-        time.sleep(0.1)
 
 
 def stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> None:
@@ -66,13 +55,11 @@ def run_up(
     console.print(
         f"[bold]ScanCloud[/bold]: service on {url}, Zenoh on {zenoh_ep}, data in {data_dir}/"
     )
-    service = spawn(
-        ["serve", "--port", str(port), "--data-dir", str(data_dir), "--zenoh-listen", zenoh_ep]
-    )
+    service = LocalService(data_dir, port=port, zenoh_port=zenoh_port).start()
     cart = None
     try:
+        service.wait_ready(READY_TIMEOUT_S)
         with ScanCloudClient(url) as api:
-            wait_ready(api, service, READY_TIMEOUT_S)
             cart = spawn(
                 [
                     "simulate",
@@ -100,13 +87,13 @@ def run_up(
             raise RuntimeError(f"the simulated cart exited with code {cart.returncode}")
         if not once:
             console.print("serving; press Ctrl-C to stop")
-            service.wait()
+            service.proc.wait()
     except KeyboardInterrupt:
         console.print("stopping")
     finally:
         if cart is not None:
             stop(cart)
-        stop(service)
+        service.stop()
 
 
 def _follow(
@@ -129,7 +116,7 @@ def _follow(
                 stats = api.stats(survey)
                 traces = stats.traces
                 progress.update(task, completed=traces, points=f"{stats.points:,}")
-            except Exception:
+            except ApiError:  # the cart has not created the survey yet
                 pass
             if cart.poll() is not None and (traces >= total or cart.returncode):
                 return traces

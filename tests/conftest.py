@@ -2,108 +2,33 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from clients.rest import ScanCloudClient
+from clients.local_service import LocalService
 from scancloud.wavelet import ricker
 from schemas.frames import AscanFrame
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@dataclass
-class ServiceProcess:
-    """A real ``scancloud serve`` child process on loopback."""
-
-    data_dir: Path
-    port: int
-    zenoh_port: int
-    log_path: Path
-    proc: subprocess.Popen | None = None
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
-
-    @property
-    def zenoh_endpoint(self) -> str:
-        return f"tcp/127.0.0.1:{self.zenoh_port}"
-
-    def start(self, timeout_s: float = 60.0) -> ServiceProcess:
-        log = self.log_path.open("ab")
-        env = {**os.environ, "SCANCLOUD_INGEST_MAX_LATENCY_MS": "20"}
-        self.proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "cli.main",
-                "serve",
-                "--port",
-                str(self.port),
-                "--data-dir",
-                str(self.data_dir),
-                "--zenoh-listen",
-                self.zenoh_endpoint,
-            ],
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            cwd=REPO,
-            env=env,
-        )
-        deadline = time.monotonic() + timeout_s
-        with ScanCloudClient(self.url) as api:
-            while not api.ready():
-                if self.proc.poll() is not None:
-                    raise RuntimeError(f"service exited: {self.log_path.read_text()[-3000:]}")
-                if time.monotonic() > deadline:
-                    raise RuntimeError(f"service not ready: {self.log_path.read_text()[-3000:]}")
-                time.sleep(0.05)
-        return self
-
-    def stop(self, kill: bool = False) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGKILL if kill else signal.SIGINT)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self.proc = None
-
-    def log(self) -> str:
-        return self.log_path.read_text(errors="replace")
-
-
 @pytest.fixture
 def service_factory(tmp_path: Path) -> Iterator:
-    started: list[ServiceProcess] = []
+    """Start real ``scancloud serve`` processes (stopped at the end of the test)."""
+    started: list[LocalService] = []
 
-    def make(data_dir: Path | None = None) -> ServiceProcess:
-        svc = ServiceProcess(
+    def make(data_dir: Path | None = None) -> LocalService:
+        svc = LocalService(
             data_dir or tmp_path / "data",
-            free_port(),
-            free_port(),
-            tmp_path / f"service-{len(started)}.log",
+            log_path=tmp_path / f"service-{len(started)}.log",
+            env={"SCANCLOUD_INGEST_MAX_LATENCY_MS": "20"},
         )
         started.append(svc)
-        return svc.start()
+        svc.start().wait_ready()
+        return svc
 
     yield make
     for svc in started:

@@ -11,10 +11,11 @@ import duckdb
 import pyarrow.parquet as pq
 import pytest
 
+from clients.local_service import free_port
 from clients.rest import ScanCloudClient
 from schemas.api import SurveyCreate
 from schemas.frames import encode_frame
-from tests.conftest import REPO, free_port, make_frame
+from tests.conftest import REPO, make_frame
 
 pytestmark = pytest.mark.e2e
 

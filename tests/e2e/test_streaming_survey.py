@@ -41,7 +41,7 @@ def _simulate(svc, survey: str, timeout_s: float = 180) -> str:
         timeout=timeout_s,
         check=False,
     )
-    assert out.returncode == 0, out.stdout + out.stderr + svc.log()[-3000:]
+    assert out.returncode == 0, out.stdout + out.stderr + svc.log_tail()
     return out.stdout
 
 

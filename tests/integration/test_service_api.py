@@ -17,10 +17,12 @@ from schemas.frames import encode_frame
 
 @pytest.fixture(scope="module")
 def api(tmp_path_factory: pytest.TempPathFactory):
-    from tests.conftest import ServiceProcess, free_port, make_frame
+    from clients.local_service import LocalService
+    from tests.conftest import make_frame
 
     tmp = tmp_path_factory.mktemp("api")
-    svc = ServiceProcess(tmp / "data", free_port(), free_port(), tmp / "service.log").start()
+    svc = LocalService(tmp / "data", log_path=tmp / "service.log").start()
+    svc.wait_ready()
     client = ScanCloudClient(svc.url)
     client.create_survey(SurveyCreate(id="s1", velocity_m_per_ns=0.1, x_max_m=5, y_max_m=5))
     for i in range(5):
