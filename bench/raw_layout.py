@@ -16,7 +16,7 @@ import pyarrow as pa
 from rich.console import Console
 from rich.table import Table
 
-from bench.machine import machine_line
+from bench._procs import machine_info, print_machine
 from service.store import raw_segments
 
 N_SAMPLES = 512
@@ -57,6 +57,7 @@ def _parquet_segments(folder: Path, samples: np.ndarray, batch: int) -> float:
 
 
 def main(console: Console, quick: bool = False) -> dict:
+    print_machine(console, machine_info(), f"bench raw-layout ({'quick' if quick else 'full'})")
     n = 50_000 if quick else 200_000
     batch = 8192
     samples = _traces(n)
@@ -77,5 +78,4 @@ def main(console: Console, quick: bool = False) -> dict:
     for name, value in figures.items():
         table.add_row(name.removesuffix("_traces_per_s"), f"{value:,.0f}", f"{value / base:.1f}x")
     console.print(table)
-    console.print(machine_line())
     return figures
