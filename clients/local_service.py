@@ -43,8 +43,14 @@ class LocalService:
         Extra environment (``SCANCLOUD_*`` settings).
     """
 
-    def __init__(self, data_dir: Path, port: int | None = None, zenoh_port: int | None = None,
-                 log_path: Path | None = None, env: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        data_dir: Path,
+        port: int | None = None,
+        zenoh_port: int | None = None,
+        log_path: Path | None = None,
+        env: Mapping[str, str] | None = None,
+    ) -> None:
         self.data_dir = Path(data_dir)
         self.port = port or free_port()
         self.zenoh_port = zenoh_port or free_port()
@@ -72,10 +78,24 @@ class LocalService:
             self._log = self.log_path.open("ab")
             out = self._log
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "cli.main", "serve", "--host", LOOPBACK, "--port", str(self.port),
-             "--data-dir", str(self.data_dir), "--zenoh-listen", self.zenoh_endpoint],
+            [
+                sys.executable,
+                "-m",
+                "cli.main",
+                "serve",
+                "--host",
+                LOOPBACK,
+                "--port",
+                str(self.port),
+                "--data-dir",
+                str(self.data_dir),
+                "--zenoh-listen",
+                self.zenoh_endpoint,
+            ],
             env={**os.environ, "PYTHONUNBUFFERED": "1", **self.env},
-            stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT if out else None,
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=subprocess.STDOUT if out else None,
         )
         return self
 
@@ -93,7 +113,9 @@ class LocalService:
                 except httpx.TransportError:
                     pass
                 if time.monotonic() - started > timeout_s:
-                    raise ServiceExitedError(f"the service was not ready in {timeout_s:g} s{self._tail()}")
+                    raise ServiceExitedError(
+                        f"the service was not ready in {timeout_s:g} s{self._tail()}"
+                    )
                 time.sleep(0.05)
 
     def stop(self, kill: bool = False, timeout_s: float = 30.0) -> int | None:

@@ -317,8 +317,7 @@ def decode_frame(payload: bytes | memoryview) -> AscanFrame:
     for name in ("t_s", "x_m", "y_m", "heading_rad"):
         if not np.isfinite(cols[name]).all():
             raise FrameError(RejectReason.NON_FINITE, f"column {name} holds NaN or Inf")
-    # one pass: a float64 sum of float32 values is finite exactly when every value is
-    if samples.dtype.kind == "f" and not np.isfinite(np.sum(samples, dtype=np.float64)):
+    if samples.dtype.kind == "f" and not np.isfinite(samples).all():
         bad = int(np.flatnonzero(~np.isfinite(samples).all(axis=1))[0])
         raise FrameError(RejectReason.NON_FINITE, f"samples of seq {seq[bad]} hold NaN or Inf")
     return AscanFrame(survey=survey, cart=cart, **floats, samples=samples, **cols)
