@@ -6,9 +6,14 @@ from rich.console import Console
 
 
 def run(console: Console, which: str, quick: bool = False) -> None:
-    from bench import ingest, query, raw_layout
+    from bench import ingest, query, raw_layout, sim
 
-    benches = {"ingest": ingest.main, "query": query.main, "raw-layout": raw_layout.main}
+    benches = {
+        "ingest": ingest.main,
+        "query": query.main,
+        "raw-layout": raw_layout.main,
+        "sim": sim.main,
+    }
     names = list(benches) if which == "all" else [which]
     for name in names:
         if name not in benches:

@@ -166,9 +166,22 @@ def export(
     console.print(f"wrote {rows:,} points to {path}")
 
 
+@app.command("validate-sim")
+def validate_sim(
+    shared: Annotated[Path | None, typer.Option(help="folder of the shared gprMax data")] = None,
+    out: Annotated[Path, typer.Option(help="PNG to write")] = Path("validation.png"),
+    no_gprmax: Annotated[bool, typer.Option("--no-gprmax", help="only the shared data")] = False,
+) -> None:
+    """Compare the fast forward engine with gprMax (shared data and scenes run now)."""
+    from cli.validate import DEFAULT_SHARED, run_validation
+
+    ok = run_validation(console, shared or DEFAULT_SHARED, out, gprmax=not no_gprmax)
+    raise typer.Exit(0 if ok else 1)
+
+
 @app.command()
 def bench(
-    which: Annotated[str, typer.Argument(help="ingest | query | all")] = "all",
+    which: Annotated[str, typer.Argument(help="ingest | query | raw-layout | sim | all")] = "all",
     quick: Annotated[bool, typer.Option("--quick", help="smaller sizes (for CI)")] = False,
 ) -> None:
     """Run benchmarks; each prints its figure beside a baseline measured in the same run."""

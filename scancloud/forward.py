@@ -22,21 +22,29 @@ import itertools
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 import scipy.fft as sp_fft
 
-from scancloud.medium import C0_M_PER_NS, Medium
-from scancloud.scene import Antenna, Scene
+from scancloud.medium import C0_M_PER_NS, SURFACE_MODELS, Medium
+from scancloud.reflectors import (
+    SPREADING_REF_M,
+    box_arrivals,
+    far_side_echo,
+    layer_arrivals,
+    layer_delay_ns,
+    pipe_arrivals,
+    surface_height_m,
+)
+from scancloud.scene import Antenna, Box, Pipe, Scene, Sphere
 from scancloud.wavelet import ricker
 
 FloatArray = npt.NDArray[np.float64]
 Arrivals = tuple[FloatArray, FloatArray]
 """``(time_ns, amplitude)``, both of shape (n_traces, k): ``k`` pulses per trace."""
 
-SPREADING_REF_M = 1.0
-"""Two-way path at which a flat perfect reflector (R = -1, no loss) returns amplitude 1, m."""
 CLUTTER_DENSITY_PER_M3 = 200.0
 """Clutter scatterers per cubic metre at ``Medium.clutter == 1`` (scaled by the clutter)."""
 CLUTTER_RADIUS_M = 0.02
@@ -88,14 +96,24 @@ class Scatterers:
         )
 
 
-def object_scatterers(scene: Scene) -> Scatterers:
-    """The scene's buried spheres as :class:`Scatterers` (n = ``len(scene.objects)``)."""
-    objs = scene.objects
-    return Scatterers(
-        np.array([o.centre_m for o in objs], dtype=np.float64).reshape(-1, 3),
-        np.array([o.radius_m for o in objs], dtype=np.float64),
-        np.array([o.reflection_coefficient(scene.medium) for o in objs], dtype=np.float64),
+def object_scatterers(spheres: tuple[Sphere, ...], medium: Medium) -> tuple[Scatterers, FloatArray]:
+    """Buried spheres as :class:`Scatterers`, with the far-side echo of dielectric ones.
+
+    Returns the scatterers (each sphere, then one more per dielectric sphere for its far
+    side, see :func:`scancloud.reflectors.far_side_echo`) and their extra delays, ns.
+    """
+    centre = np.array([o.centre_m for o in spheres], dtype=np.float64).reshape(-1, 3)
+    radius = np.array([o.radius_m for o in spheres], dtype=np.float64)
+    refl = np.array([o.reflection_coefficient(medium) for o in spheres], dtype=np.float64)
+    far = np.array([far_side_echo(o.material.eps_r, medium, o.radius_m) for o in spheres])
+    far = far.reshape(-1, 2)
+    dielectric = far[:, 0] != 0
+    scatterers = Scatterers(
+        np.concatenate([centre, centre[dielectric]]),
+        np.concatenate([radius, radius[dielectric]]),
+        np.concatenate([refl, refl[dielectric] * far[dielectric, 0]]),
     )
+    return scatterers, np.concatenate([np.zeros(len(spheres)), far[dielectric, 1]])
 
 
 def clutter_scatterers(scene: Scene) -> Scatterers:
@@ -146,7 +164,11 @@ def antenna_positions(
 
 
 def sphere_arrivals(
-    scatterers: Scatterers, tx_m: FloatArray, rx_m: FloatArray, medium: Medium
+    scatterers: Scatterers,
+    tx_m: FloatArray,
+    rx_m: FloatArray,
+    medium: Medium,
+    spreading_power: float = 1.0,
 ) -> Arrivals:
     """Two-way time and amplitude of each sphere's reflection in each trace.
 
@@ -159,6 +181,9 @@ def sphere_arrivals(
         :func:`antenna_positions`.
     medium : Medium
         Host medium (velocity and attenuation).
+    spreading_power : float
+        ``(L_ref / L) ** spreading_power``: 1 for a point source in 3-D, 0.5 for the line
+        source of a 2-D (TMz) simulation.
 
     Returns
     -------
@@ -192,10 +217,10 @@ def sphere_arrivals(
     two_a = 2.0 * scatterers.radius_m
     amplitude = (
         scatterers.reflection
-        * (SPREADING_REF_M / path)
+        * (SPREADING_REF_M / path) ** spreading_power
         * np.exp(-medium.attenuation_np_per_m * path)
         * cos_theta**2
-        * (two_a / (two_a + path))
+        * (two_a / (two_a + path)) ** spreading_power
     )
     return path / medium.velocity_m_per_ns, amplitude
 
@@ -284,12 +309,72 @@ def _convolve_valid(rows: npt.NDArray[np.float32], kernel: FloatArray) -> npt.ND
 
 
 def _reflector_arrivals(
-    scatterers: Scatterers, tx_m: FloatArray, rx_m: FloatArray, medium: Medium
+    scatterers: Scatterers,
+    tx_m: FloatArray,
+    rx_m: FloatArray,
+    medium: Medium,
+    spreading_power: float = 1.0,
+    delay_ns: FloatArray | None = None,
 ) -> Iterator[Arrivals]:
-    """:func:`sphere_arrivals` over chunks of reflectors, to bound memory."""
+    """:func:`sphere_arrivals` over chunks of reflectors (bounded memory), plus a delay each."""
     step = max(1, _PAIRS_PER_CHUNK // max(1, tx_m.shape[0]))
     for start in range(0, len(scatterers), step):
-        yield sphere_arrivals(scatterers[start : start + step], tx_m, rx_m, medium)
+        time_ns, amp = sphere_arrivals(
+            scatterers[start : start + step], tx_m, rx_m, medium, spreading_power
+        )
+        if delay_ns is not None:
+            time_ns += delay_ns[start : start + step]
+        yield time_ns, amp
+
+
+def audible(scatterers: Scatterers, tx_m: FloatArray, rx_m: FloatArray, power: float) -> Scatterers:
+    """The scatterers whose arrival can reach ``MIN_ARRIVAL_AMPLITUDE`` in any of the traces.
+
+    An upper bound of :func:`sphere_arrivals`'s amplitude over the traces uses the lateral
+    distance from each scatterer to the bounding box of the antenna midpoints: the path is at
+    least ``2 (d_min - a)`` and ``cos theta`` at most ``z / d_min``. Dropping the others
+    changes nothing (their pulses would be skipped by :func:`synthesise`); it saves the work.
+    """
+    if len(scatterers) == 0:
+        return scatterers
+    mid = 0.5 * (tx_m + rx_m)
+    lo, hi = mid[:, :2].min(axis=0), mid[:, :2].max(axis=0)
+    c = scatterers.centre_m
+    rho = np.linalg.norm(np.maximum(np.maximum(lo - c[:, :2], c[:, :2] - hi), 0.0), axis=1)
+    d_min = np.sqrt(rho**2 + c[:, 2] ** 2)
+    path = np.maximum(2.0 * (d_min - scatterers.radius_m), 1e-6)
+    two_a = 2.0 * scatterers.radius_m
+    bound = (
+        np.abs(scatterers.reflection)
+        * (SPREADING_REF_M / path) ** power
+        * (c[:, 2] / d_min) ** 2
+        * (two_a / (two_a + path)) ** power
+    )
+    keep = bound >= MIN_ARRIVAL_AMPLITUDE
+    return Scatterers(c[keep], scatterers.radius_m[keep], scatterers.reflection[keep])
+
+
+def _subsurface(scene: Scene, tx: FloatArray, rx: FloatArray, power: float) -> list[Arrivals]:
+    """Every arrival from below the surface: objects, clutter, layers (no surface effects)."""
+    medium, freq = scene.medium, scene.antenna.freq_hz
+    spheres = tuple(o for o in scene.objects if isinstance(o, Sphere))
+    pipes = tuple(o for o in scene.objects if isinstance(o, Pipe))
+    boxes = tuple(o for o in scene.objects if isinstance(o, Box))
+    bodies, far_delay = object_scatterers(spheres, medium)
+    clutter = audible(clutter_scatterers(scene), tx, rx, power)
+    point_like = Scatterers.concat(bodies, clutter)
+    delay = layer_delay_ns(medium, point_like.centre_m[:, 2] - point_like.radius_m)
+    delay[: len(bodies)] += far_delay
+    out = list(_reflector_arrivals(point_like, tx, rx, medium, power, delay))
+    # a pipe's or box's arrivals are delayed by the layers above its shallowest point
+    pipe_delay = layer_delay_ns(medium, np.array([min(p.start_m[2], p.end_m[2]) for p in pipes]))
+    for time_ns, amp in pipe_arrivals(pipes, tx, rx, medium, freq, power):  # specular, then ends
+        out.append((time_ns + np.resize(pipe_delay, time_ns.shape[1]), amp))
+    box_delay = layer_delay_ns(medium, np.array([b.top_m for b in boxes]))
+    for time_ns, amp in box_arrivals(boxes, tx, rx, medium, freq, power):
+        out.append((time_ns + box_delay, amp))
+    out.extend(layer_arrivals(medium, tx, rx, power))
+    return out
 
 
 def simulate_ascans(
@@ -300,6 +385,7 @@ def simulate_ascans(
     stacks: int | npt.ArrayLike = 1,
     *,
     heading_rad: float | npt.ArrayLike = 0.0,
+    spreading: Literal["3d", "2d"] = "3d",
 ) -> npt.NDArray[np.float32]:
     """Simulate (stacked) A-scans at the given antenna positions.
 
@@ -315,6 +401,9 @@ def simulate_ascans(
         Shots averaged per trace, >= 1.
     heading_rad : float or array_like of float, scalar or shape (n_traces,), rad
         Direction of travel (0 = +x); orients the Tx-Rx offset.
+    spreading : {"3d", "2d"}
+        Geometric spreading of a point source (``1 / L``), or of the line source of a 2-D
+        simulation (``1 / sqrt(L)``), for comparison with 2-D FDTD.
 
     Returns
     -------
@@ -323,6 +412,11 @@ def simulate_ascans(
 
     Notes
     -----
+    The trace is the direct air wave (``offset / c0``, amplitude 1), the ground wave of the
+    surface model, and every subsurface arrival (objects, clutter, layer interfaces; see
+    :mod:`scancloud.reflectors`), delayed by ``2 h(x, y) / v`` for the rough-surface height
+    ``h`` and scaled by the surface's coherent loss, plus receiver noise.
+
     Stacking ``N`` shots at one position averages ``N`` traces with the same deterministic
     part and independent white noise, so the result is that part plus noise of std
     ``noise_std / sqrt(N)``: one draw at the reduced std is equivalent in distribution and
@@ -342,12 +436,21 @@ def simulate_ascans(
         raise ValueError(f"x_m and y_m must be 1-D, got shape {x.shape}")
     if np.any(n_stack < 1):
         raise ValueError("stacks must be >= 1")
-    antenna, n = scene.antenna, x.shape[0]
+    antenna, medium, n = scene.antenna, scene.medium, x.shape[0]
+    surface = SURFACE_MODELS[medium.surface]
+    power = 1.0 if spreading == "3d" else 0.5
     tx, rx = antenna_positions(x, y, heading, antenna.offset_m)
-    reflectors = Scatterers.concat(object_scatterers(scene), clutter_scatterers(scene))
+    shift = 2.0 * surface_height_m(x, y, surface.roughness_std_m, scene.clutter_seed)[:, None]
+    shift /= medium.velocity_m_per_ns
+    subsurface = [
+        (t + shift, a * surface.coherent_loss) for t, a in _subsurface(scene, tx, rx, power)
+    ]
     direct = (np.full((n, 1), antenna.offset_m / C0_M_PER_NS), np.ones((n, 1)))
-    arrivals = itertools.chain([direct], _reflector_arrivals(reflectors, tx, rx, scene.medium))
-    traces = synthesise(arrivals, n, antenna)
+    ground = (
+        np.full((n, 1), antenna.offset_m / medium.velocity_m_per_ns),
+        np.full((n, 1), surface.ground_reflection),
+    )
+    traces = synthesise(itertools.chain([direct, ground], subsurface), n, antenna)
     noise_std = (antenna.noise_std / np.sqrt(n_stack.astype(np.float64))).astype(np.float32)
     traces += rng.standard_normal(traces.shape, dtype=np.float32) * noise_std[:, None]
     return traces

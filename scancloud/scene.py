@@ -8,7 +8,7 @@ with :meth:`Scene.to_dict` and :meth:`Scene.from_dict`.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from enum import Enum
+from enum import Enum, StrEnum
 from typing import Any
 
 import numpy as np
@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from scancloud.medium import DEFAULT_MEDIA, Medium, reflection_coefficient
 
-SCENE_FORMAT_VERSION = 1
+SCENE_FORMAT_VERSION = 2
 """Version of the dict layout written by :meth:`Scene.to_dict`."""
 
 
@@ -131,8 +131,128 @@ class Sphere:
         Returns -1 for a perfect conductor, else
         :func:`scancloud.medium.reflection_coefficient` ``(medium.eps_r, material.eps_r)``.
         """
-        eps = self.material.eps_r
-        return -1.0 if eps is None else float(reflection_coefficient(medium.eps_r, eps))
+        return _material_reflection(self.material, medium)
+
+
+def _material_reflection(material: ObjectMaterial, medium: Medium) -> float:
+    """Normal-incidence reflection coefficient of ``material`` seen from ``medium`` (-1: PEC)."""
+    eps = material.eps_r
+    return -1.0 if eps is None else float(reflection_coefficient(medium.eps_r, eps))
+
+
+def _point(p: tuple[float, ...], what: str) -> tuple[float, float, float]:
+    if len(p) != 3:
+        raise ValueError(f"{what} must be (x, y, z), got {p}")
+    return (float(p[0]), float(p[1]), float(p[2]))
+
+
+@dataclass(frozen=True)
+class Pipe:
+    """A straight buried pipe: a cylinder of radius ``radius_m`` around the segment start-end.
+
+    Attributes
+    ----------
+    start_m, end_m : tuple of 3 floats, m
+        Axis end points ``(x, y, z)``, ``z`` the depth of the axis (positive down).
+    radius_m : float
+        Outer radius, m; the pipe lies wholly below the surface.
+    material : ObjectMaterial
+        Metal, PVC (empty plastic), water-filled, concrete, or an air void.
+    """
+
+    start_m: tuple[float, float, float]
+    end_m: tuple[float, float, float]
+    radius_m: float
+    material: ObjectMaterial
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start_m", _point(self.start_m, "start_m"))
+        object.__setattr__(self, "end_m", _point(self.end_m, "end_m"))
+        if not self.radius_m > 0 or min(self.start_m[2], self.end_m[2]) <= self.radius_m:
+            raise ValueError(f"need radius_m > 0 and the axis deeper than the radius, got {self}")
+        if self.length_m <= 0:
+            raise ValueError(f"a pipe needs two distinct end points, got {self}")
+
+    @property
+    def length_m(self) -> float:
+        return float(np.linalg.norm(np.subtract(self.end_m, self.start_m)))
+
+    def reflection_coefficient(self, medium: Medium) -> float:
+        """Normal-incidence reflection coefficient of the pipe's surface seen from the medium."""
+        return _material_reflection(self.material, medium)
+
+
+@dataclass(frozen=True)
+class Box:
+    """A buried rectangular block (a plate when thin), axis-aligned but for ``azimuth_rad``.
+
+    Attributes
+    ----------
+    centre_m : tuple of 3 floats, m
+        Centre ``(x, y, z)``; ``z`` is the depth of the centre.
+    size_m : tuple of 3 floats, m
+        Edge lengths along its own x, y and along depth.
+    azimuth_rad : float
+        Rotation of its x edge from the survey's +x axis, rad.
+    material : ObjectMaterial
+        What it is made of.
+    """
+
+    centre_m: tuple[float, float, float]
+    size_m: tuple[float, float, float]
+    azimuth_rad: float
+    material: ObjectMaterial
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre_m", _point(self.centre_m, "centre_m"))
+        object.__setattr__(self, "size_m", _point(self.size_m, "size_m"))
+        if min(self.size_m) <= 0 or self.top_m <= 0:
+            raise ValueError(f"need positive sizes and a top below the surface, got {self}")
+
+    @property
+    def top_m(self) -> float:
+        """Depth of the top face, m."""
+        return self.centre_m[2] - 0.5 * self.size_m[2]
+
+    def reflection_coefficient(self, medium: Medium) -> float:
+        """Normal-incidence reflection coefficient of the box's top face seen from the medium."""
+        return _material_reflection(self.material, medium)
+
+
+BuriedObject = Sphere | Pipe | Box
+"""Anything the forward model can bury."""
+
+
+class ShapeClass(StrEnum):
+    """What a scene holds, as the classifier labels it."""
+
+    NONE = "none"
+    SPHERE = "sphere"
+    PIPE = "pipe"
+    T = "T"
+    L = "L"
+    X = "X"
+    BOX = "box"
+
+
+_OBJECT_KINDS: dict[str, type] = {"sphere": Sphere, "pipe": Pipe, "box": Box}
+
+
+def _object_to_dict(obj: BuriedObject) -> dict[str, Any]:
+    kind = next(k for k, cls in _OBJECT_KINDS.items() if isinstance(obj, cls))
+    fields = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(obj).items()}
+    return {"shape": kind, **fields, "material": obj.material.value}
+
+
+def _object_from_dict(d: dict[str, Any]) -> BuriedObject:
+    fields = dict(d)
+    kind = fields.pop("shape")
+    if kind not in _OBJECT_KINDS:
+        raise ValueError(f"unknown object shape {kind!r}; known: {sorted(_OBJECT_KINDS)}")
+    fields["material"] = ObjectMaterial(fields["material"])
+    return _OBJECT_KINDS[kind](
+        **{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+    )
 
 
 @dataclass(frozen=True)
@@ -144,41 +264,39 @@ class Scene:
     area : Area
         Survey area; clutter scatterers fill it.
     medium : Medium
-        Homogeneous host medium.
+        Host medium (with its layers, surface and soil).
     antenna : Antenna
         Antenna and recording settings.
-    objects : tuple of Sphere
-        Buried objects (may be empty).
+    objects : tuple of Sphere, Pipe or Box
+        Buried objects (may be empty); a T, L or X shape is several pipes.
     clutter_seed : int
         Seed of the fixed clutter field, so the same scene always has the same clutter.
+    label : ShapeClass
+        What the scene holds, for classification (``NONE`` without objects).
     """
 
     area: Area
     medium: Medium
     antenna: Antenna
-    objects: tuple[Sphere, ...]
+    objects: tuple[BuriedObject, ...]
     clutter_seed: int
+    label: ShapeClass | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "objects", tuple(self.objects))
+        if self.label is None:
+            object.__setattr__(self, "label", _infer_label(self.objects))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-compatible dict (str keys; floats, ints, str, lists), see :meth:`from_dict`."""
         return {
             "version": SCENE_FORMAT_VERSION,
             "area": asdict(self.area),
-            "medium": asdict(self.medium),
+            "medium": self.medium.to_dict(),
             "antenna": asdict(self.antenna),
-            "objects": [
-                {
-                    "shape": "sphere",
-                    "centre_m": list(o.centre_m),
-                    "radius_m": o.radius_m,
-                    "material": o.material.value,
-                }
-                for o in self.objects
-            ],
+            "objects": [_object_to_dict(o) for o in self.objects],
             "clutter_seed": self.clutter_seed,
+            "label": self.label.value,
         }
 
     @classmethod
@@ -186,19 +304,24 @@ class Scene:
         """Rebuild a scene from the output of :meth:`to_dict` (also after a JSON round trip)."""
         if d.get("version") != SCENE_FORMAT_VERSION:
             raise ValueError(f"unsupported scene version {d.get('version')!r}")
-        objects = []
-        for o in d["objects"]:
-            if o["shape"] != "sphere":
-                raise ValueError(f"unknown object shape {o['shape']!r}")
-            x, y, z = (float(c) for c in o["centre_m"])
-            objects.append(Sphere((x, y, z), float(o["radius_m"]), ObjectMaterial(o["material"])))
         return cls(
             area=Area(**d["area"]),
-            medium=Medium(**d["medium"]),
+            medium=Medium.from_dict(d["medium"]),
             antenna=Antenna(**d["antenna"]),
-            objects=tuple(objects),
+            objects=tuple(_object_from_dict(o) for o in d["objects"]),
             clutter_seed=int(d["clutter_seed"]),
+            label=ShapeClass(d["label"]),
         )
+
+
+def _infer_label(objects: tuple[BuriedObject, ...]) -> ShapeClass:
+    """The label of a scene built by hand: its first object's kind (pipes: a straight pipe)."""
+    if not objects:
+        return ShapeClass.NONE
+    first = objects[0]
+    if isinstance(first, Sphere):
+        return ShapeClass.SPHERE
+    return ShapeClass.BOX if isinstance(first, Box) else ShapeClass.PIPE
 
 
 def default_scene(medium: str = "dry_sand") -> Scene:

@@ -191,7 +191,9 @@ def test_clutter_is_fixed_by_the_scene_seed_and_grows_with_clutter() -> None:
     other = clutter_scatterers(dataclasses.replace(scene, clutter_seed=1))
     assert not np.array_equal(a.centre_m, other.centre_m)
     low = clutter_scatterers(
-        dataclasses.replace(scene, medium=dataclasses.replace(scene.medium, clutter=0.05))
+        dataclasses.replace(
+            scene, medium=dataclasses.replace(scene.medium, clutter=0.5 * scene.medium.clutter)
+        )
     )
     assert 0 < len(low) < len(a)
     assert np.std(low.reflection) < np.std(a.reflection)
