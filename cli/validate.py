@@ -65,7 +65,7 @@ def run_validation(console: Console, shared_dir: Path, out_png: Path, gprmax: bo
             SHARED_TOLERANCE.apex_rel, SHARED_TOLERANCE.peak_rel, SHARED_TOLERANCE.min_correlation
         )
     )
-    table.add_row(*_row("shared: PEC cylinder, eps 6 (reference data)", c, SHARED_TOLERANCE))
+    table.add_row(*_row("shared PEC cylinder", c, SHARED_TOLERANCE))
     panels.append((ref, cand))
     if gprmax:
         for case in gprmax_cases():

@@ -74,7 +74,7 @@ def gprmax_cases() -> tuple[Case, ...]:
     base = dict(cell_m=0.002, freq_hz=1.5e9, offset_m=0.040, step_m=0.004, air_m=0.040)
     return (
         Case(
-            "eps 9, deeper metal cylinder",
+            "PEC, eps 9",
             Slice2D(
                 title="metal cylinder, eps 9",
                 length_m=0.30,
@@ -89,22 +89,22 @@ def gprmax_cases() -> tuple[Case, ...]:
             SCENE_TOLERANCE,
         ),
         Case(
-            "PVC pipe in eps 5",
+            "PVC 10 cm, eps 5",
             Slice2D(
                 title="PVC pipe, eps 5",
-                length_m=0.30,
-                ground_depth_m=0.20,
-                time_window_ns=4.0,
+                length_m=0.34,
+                ground_depth_m=0.24,
+                time_window_ns=5.0,
                 first_tx_x_m=0.03,
-                n_traces=50,
+                n_traces=60,
                 eps_r=5.0,
-                cylinders=(Cylinder2D(0.17, 0.09, 0.020, 3.0),),
+                cylinders=(Cylinder2D(0.17, 0.12, 0.050, 3.0),),
                 **base,
             ),
             SCENE_TOLERANCE,
         ),
         Case(
-            "metal pipe in fractal Peplinski soil",
+            "PEC, fractal soil",
             Slice2D(
                 title="metal pipe, Peplinski soil",
                 length_m=0.30,
