@@ -173,9 +173,10 @@ def validate_sim(
     no_gprmax: Annotated[bool, typer.Option("--no-gprmax", help="only the shared data")] = False,
 ) -> None:
     """Compare the fast forward engine with gprMax (shared data and scenes run now)."""
-    from cli.validate import DEFAULT_SHARED, run_validation
+    from cli.validate import run_validation
+    from scancloud.sim_validation import shared_gprmax_dir
 
-    ok = run_validation(console, shared or DEFAULT_SHARED, out, gprmax=not no_gprmax)
+    ok = run_validation(console, shared or shared_gprmax_dir(), out, gprmax=not no_gprmax)
     raise typer.Exit(0 if ok else 1)
 
 

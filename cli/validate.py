@@ -19,8 +19,6 @@ from scancloud.sim_validation import (
 )
 from scancloud.validation import Bscan, BscanComparison, envelope_image, resample_envelope
 
-DEFAULT_SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "gprmax"
-
 
 def _panel(bscan: Bscan, on: Bscan, height: int = 300) -> np.ndarray:
     """Envelope image of a background-removed B-scan on ``on``'s time axis, time downwards."""

@@ -227,3 +227,14 @@ def compare_case(case: Case, workdir: Path) -> tuple[BscanComparison, Bscan, Bsc
     cand = fast_bscan(case.slice2d)
     cand = dataclasses.replace(cand, x_m=ref.x_m)
     return compare_bscans(ref, cand), ref, cand, full.seconds_per_trace
+
+
+def shared_gprmax_dir() -> Path:
+    """The shared gprMax reference folder: ``../shared/data/gprmax`` beside the repository.
+
+    ``SCANCLOUD_SHARED_GPRMAX`` overrides it (a checkout elsewhere).
+    """
+    import os
+
+    default = Path(__file__).resolve().parents[2] / "shared" / "data" / "gprmax"
+    return Path(os.environ.get("SCANCLOUD_SHARED_GPRMAX", default))

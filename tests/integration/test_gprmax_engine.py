@@ -27,26 +27,13 @@ from scancloud.gprmax_engine import (
     to_gprmax_input,
 )
 from scancloud.medium import C0_M_PER_NS
+from scancloud.sim_validation import shared_cylinder_slice, shared_gprmax_dir
 from scancloud.validation import compare_bscans, envelope_peaks, normalised_dot
 
-SHARED_GPRMAX = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "gprmax"
+SHARED_GPRMAX = shared_gprmax_dir()
 
 # inputs/cylinder_Bscan_2D.in as a slice: PEC cylinder of radius 0.010 m, centre 0.090 m deep
-SHARED_SCENE = Slice2D(
-    title="B-scan from a metal cylinder buried in a dielectric half-space",
-    length_m=0.240,
-    ground_depth_m=0.170,
-    air_m=0.040,
-    cell_m=0.002,
-    time_window_ns=3.0,
-    freq_hz=1.5e9,
-    offset_m=0.040,
-    first_tx_x_m=0.040,
-    step_m=0.002,
-    n_traces=60,
-    eps_r=6.0,
-    cylinders=(Cylinder2D(x_m=0.120, depth_m=0.090, radius_m=0.010, eps_r=None),),
-)
+SHARED_SCENE = shared_cylinder_slice()
 
 # a tiny scene: 60 x 60 cells, 531 iterations, 3 traces centred over a PEC cylinder
 TINY = Slice2D(

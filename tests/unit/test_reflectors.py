@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -144,9 +143,9 @@ def test_random_scenes_are_seeded_and_cover_the_shapes() -> None:
 
 
 def test_fast_engine_matches_the_shared_gprmax_cylinder() -> None:
-    from scancloud.sim_validation import SHARED_TOLERANCE, compare_shared
+    from scancloud.sim_validation import SHARED_TOLERANCE, compare_shared, shared_gprmax_dir
 
-    shared = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "gprmax"
+    shared = shared_gprmax_dir()
     if not (shared / "cylinder_Ez.npy").exists():
         pytest.skip(f"shared gprMax data not found at {shared}")
     c, _, _ = compare_shared(shared)

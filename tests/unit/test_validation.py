@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from scancloud.amplitude import envelope
+from scancloud.sim_validation import shared_gprmax_dir
 from scancloud.validation import (
     Bscan,
     BscanComparison,
@@ -20,7 +20,7 @@ from scancloud.validation import (
     resample_envelope,
 )
 
-SHARED_GPRMAX = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "gprmax"
+SHARED_GPRMAX = shared_gprmax_dir()
 
 DT_NS = 0.01
 DELAY_NS = 0.2
