@@ -63,6 +63,10 @@ def simulate(
     seed: Annotated[int, typer.Option()] = 0,
     url: UrlOpt = DEFAULT_URL,
     zenoh_connect: Annotated[str, typer.Option()] = "tcp/127.0.0.1:7447",
+    engine: Annotated[
+        str, typer.Option(help="fast (ray model) | gprmax (2-D FDTD per line: slow, [gprmax])")
+    ] = "fast",
+    gprmax_cell_m: Annotated[float, typer.Option(help="FDTD cell of the gprmax engine, m")] = 0.005,
 ) -> None:
     """Run a simulated cart: a lawnmower survey streamed to the service over Zenoh."""
     from rich.progress import Progress
@@ -81,6 +85,8 @@ def simulate(
         seed=seed,
         service_url=url,
         zenoh_connect=_split(zenoh_connect),
+        engine=engine,
+        gprmax_cell_m=gprmax_cell_m,
     )
     with Progress(console=console, transient=True) as progress:
         task = progress.add_task(f"cart {cart} -> survey {survey}", total=None)

@@ -11,6 +11,11 @@ sits on the surface: a z-polarised Hertzian dipole fed by a Ricker wavelet of am
 gprMax's Python API in this process by default, or as ``python -m gprMax`` in a child process)
 and merges the per-trace output files into one (n_traces, n_samples) array, time last.
 
+Besides circular cylinders a slice holds elliptic cylinders (:class:`Ellipse2D`, a pipe crossing
+the line at an angle), rectangles (:class:`Rect2D`, a box or a pipe along the line) and
+horizontal layers under the surface (:class:`scancloud.medium.Layer`). :func:`run_gprmax_input`
+runs any gprMax input text (the 3-D models of :mod:`scancloud.gprmax_scene` use it).
+
 gprMax and h5py are an optional extra (``scancloud[gprmax]``): they are imported only inside
 the functions that run gprMax or read its output, and a clear ImportError says how to install
 them when they are missing. The in-process run uses gprMax's global configuration, so do not run
@@ -34,6 +39,7 @@ from types import ModuleType
 
 import numpy as np
 
+from scancloud.medium import Layer
 from scancloud.validation import Bscan
 from scancloud.wavelet import ricker_delay_ns
 
@@ -42,6 +48,10 @@ GRID_TOLERANCE = 1e-6
 
 LOG_TAIL_CHARS = 4000
 """How much of gprMax's captured output a :class:`GprMaxError` quotes."""
+
+ACROSS_SEMIAXIS_CELLS = 1000
+"""Semi-axis across the slice of the ``#ellipsoid`` that draws an :class:`Ellipse2D`, in cells:
+the one-cell-thick slice cuts it where it is (to 5e-7) the ellipse itself."""
 
 _INSTALL_HINT = "install the optional extra: pip install 'scancloud[gprmax]' (gprMax 4.0.1, h5py)"
 
@@ -92,6 +102,80 @@ class Cylinder2D:
             raise ValueError(f"eps_r must be >= 1 or None (PEC), got {self.eps_r}")
         if not self.sigma_s_per_m >= 0:
             raise ValueError(f"sigma_s_per_m must be >= 0, got {self.sigma_s_per_m}")
+
+
+def _check_material(eps_r: float | None, sigma_s_per_m: float) -> None:
+    if eps_r is not None and not eps_r >= 1:
+        raise ValueError(f"eps_r must be >= 1 or None (PEC), got {eps_r}")
+    if not sigma_s_per_m >= 0:
+        raise ValueError(f"sigma_s_per_m must be >= 0, got {sigma_s_per_m}")
+
+
+@dataclass(frozen=True)
+class Ellipse2D:
+    """An elliptic cylinder perpendicular to the slice, its axes along the line and the depth.
+
+    The cut of a pipe that crosses the line at an angle: an ellipse wider than the pipe along
+    the line (see :func:`scancloud.gprmax_scene.slice_from_scene`).
+
+    Attributes
+    ----------
+    x_m : float
+        Position of its centre along the line, m.
+    depth_m : float
+        Depth of its centre below the surface, m; > 0.
+    half_width_m : float
+        Semi-axis along the line, m; > 0.
+    half_height_m : float
+        Semi-axis along the depth, m; > 0.
+    eps_r : float or None
+        Relative permittivity (>= 1); None makes it a perfect electric conductor.
+    sigma_s_per_m : float
+        Conductivity, S/m (>= 0); ignored for a PEC ellipse.
+    """
+
+    x_m: float
+    depth_m: float
+    half_width_m: float
+    half_height_m: float
+    eps_r: float | None
+    sigma_s_per_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.depth_m > 0:
+            raise ValueError(f"depth_m must be > 0, got {self.depth_m}")
+        if not (self.half_width_m > 0 and self.half_height_m > 0):
+            raise ValueError(f"half_width_m and half_height_m must be > 0, got {self}")
+        _check_material(self.eps_r, self.sigma_s_per_m)
+
+
+@dataclass(frozen=True)
+class Rect2D:
+    """A rectangle of the slice (a box cut by the plane, or a pipe running along the line).
+
+    Attributes
+    ----------
+    x_min_m, x_max_m : float
+        Its extent along the line, m; ``x_min_m < x_max_m``.
+    top_m, bottom_m : float
+        Depths of its top and bottom below the surface, m; ``0 <= top_m < bottom_m``.
+    eps_r : float or None
+        Relative permittivity (>= 1); None makes it a perfect electric conductor.
+    sigma_s_per_m : float
+        Conductivity, S/m (>= 0); ignored for a PEC rectangle.
+    """
+
+    x_min_m: float
+    x_max_m: float
+    top_m: float
+    bottom_m: float
+    eps_r: float | None
+    sigma_s_per_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (self.x_min_m < self.x_max_m and 0 <= self.top_m < self.bottom_m):
+            raise ValueError(f"need x_min_m < x_max_m and 0 <= top_m < bottom_m, got {self}")
+        _check_material(self.eps_r, self.sigma_s_per_m)
 
 
 @dataclass(frozen=True)
@@ -186,6 +270,20 @@ class Slice2D:
         A heterogeneous ground that replaces the homogeneous one.
     cylinders : tuple of Cylinder2D
         The buried objects, drawn in order over the ground.
+    ellipses : tuple of Ellipse2D
+        More buried objects (pipes crossing the line at an angle), drawn after the cylinders.
+    rects : tuple of Rect2D
+        More buried objects (boxes, pipes along the line), drawn after the ellipses.
+    clutter : tuple of Cylinder2D
+        Small bodies that belong to the ground (its clutter field), drawn after the layers
+        and before the objects, and kept in the background run.
+    layers : tuple of scancloud.medium.Layer
+        Horizontal layers from the surface down, drawn over the ground (homogeneous or
+        fractal) and kept in the background run; their total thickness is less than
+        ``ground_depth_m``.
+    omp_threads : int or None
+        OpenMP threads gprMax uses (``#omp_threads``); None leaves gprMax's default (the
+        ``OMP_NUM_THREADS`` variable, else the physical cores).
 
     Notes
     -----
@@ -209,6 +307,11 @@ class Slice2D:
     sigma_s_per_m: float = 0.0
     soil: FractalSoil2D | None = None
     cylinders: tuple[Cylinder2D, ...] = ()
+    ellipses: tuple[Ellipse2D, ...] = ()
+    rects: tuple[Rect2D, ...] = ()
+    layers: tuple[Layer, ...] = ()
+    clutter: tuple[Cylinder2D, ...] = ()
+    omp_threads: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("length_m", "ground_depth_m", "air_m", "cell_m", "time_window_ns", "freq_hz"):
@@ -237,9 +340,20 @@ class Slice2D:
                 f"antennas span [{positions.min():.4f}, {positions.max():.4f}] m, "
                 f"outside the slice [0, {self.length_m}] m"
             )
-        for cyl in self.cylinders:
+        for cyl in (*self.cylinders, *self.clutter):
             if not (0 <= cyl.x_m <= self.length_m and cyl.depth_m < self.ground_depth_m):
                 raise ValueError(f"cylinder axis outside the ground: {cyl}")
+        for ell in self.ellipses:
+            if not (0 <= ell.x_m <= self.length_m and ell.depth_m < self.ground_depth_m):
+                raise ValueError(f"ellipse centre outside the ground: {ell}")
+        for rect in self.rects:
+            inside = rect.x_min_m >= 0 and rect.x_max_m <= self.length_m
+            if not (inside and rect.bottom_m <= self.ground_depth_m):
+                raise ValueError(f"rectangle outside the ground: {rect}")
+        if sum(layer.thickness_m for layer in self.layers) >= self.ground_depth_m:
+            raise ValueError("the layers must be thinner than the ground (ground_depth_m)")
+        if self.omp_threads is not None and self.omp_threads < 1:
+            raise ValueError(f"omp_threads must be >= 1 or None, got {self.omp_threads}")
 
     @property
     def tx_x_m(self) -> np.ndarray:
@@ -332,9 +446,12 @@ def to_gprmax_input(sl: Slice2D, without_objects: bool = False) -> str:
     -----
     The domain is ``length_m x (ground_depth_m + air_m) x cell_m``, one cell thick, which gprMax
     runs as 2-D TMz. The ground is a ``#box`` of one material, or a ``#fractal_box`` of the
-    ``#soil_peplinski`` mix; a cylinder is a ``#cylinder`` one cell long, of ``pec`` or of its
-    own material. The time window is written in seconds (gprMax would read an integer as a
-    number of iterations).
+    ``#soil_peplinski`` mix; each layer is a ``#box`` of its own material over it, then the
+    clutter bodies (kept without objects) are ``#cylinder`` s like the objects; a cylinder
+    is a ``#cylinder`` one cell long, an ellipse an ``#ellipsoid`` centred in the plane
+    ``z = 0`` with a semi-axis of ``ACROSS_SEMIAXIS_CELLS`` cells across it, a rectangle a
+    ``#box`` one cell thick, each of ``pec`` or of its own material. The time window is written
+    in seconds (gprMax would read an integer as a number of iterations).
 
     Examples
     --------
@@ -354,6 +471,8 @@ def to_gprmax_input(sl: Slice2D, without_objects: bool = False) -> str:
         f"#dx_dy_dz: {c} {c} {c}",
         f"#time_window: {tw}",
     ]
+    if sl.omp_threads is not None:
+        lines.append(f"#omp_threads: {int(sl.omp_threads)}")
     ground_box = f"0 0 0 {_num(sl.length_m)} {_num(top)} {c}"
     if sl.soil is None:
         lines.append(f"#material: {_num(sl.eps_r)} {_num(sl.sigma_s_per_m)} 1 0 ground")
@@ -369,15 +488,33 @@ def to_gprmax_input(sl: Slice2D, without_objects: bool = False) -> str:
             f"#fractal_box: {ground_box} {_num(s.fractal_dimension)} 1 1 1 "
             f"{s.n_materials} soil ground {s.seed}"
         )
+    layers = []
+    depth = 0.0
+    for k, layer in enumerate(sl.layers):
+        name = _material(lines, f"layer{k}", layer.eps_r, layer.sigma_s_per_m)
+        y0, y1 = _num(top - depth - layer.thickness_m), _num(top - depth)
+        layers.append(f"#box: 0 {y0} 0 {_num(sl.length_m)} {y1} {c} {name}")
+        depth += layer.thickness_m
+    for k, body in enumerate(sl.clutter):
+        material = _material(lines, f"clutter{k}", body.eps_r, body.sigma_s_per_m)
+        x, y = _num(body.x_m), _num(top - body.depth_m)
+        layers.append(f"#cylinder: {x} {y} 0 {x} {y} {c} {_num(body.radius_m)} {material}")
     cylinders = () if without_objects else sl.cylinders
     objects = []
     for k, cyl in enumerate(cylinders):
-        material = "pec"
-        if cyl.eps_r is not None:
-            material = f"cylinder{k}"
-            lines.append(f"#material: {_num(cyl.eps_r)} {_num(cyl.sigma_s_per_m)} 1 0 {material}")
+        material = _material(lines, f"cylinder{k}", cyl.eps_r, cyl.sigma_s_per_m)
         x, y = _num(cyl.x_m), _num(top - cyl.depth_m)
         objects.append(f"#cylinder: {x} {y} 0 {x} {y} {c} {_num(cyl.radius_m)} {material}")
+    for k, ell in enumerate(() if without_objects else sl.ellipses):
+        material = _material(lines, f"ellipse{k}", ell.eps_r, ell.sigma_s_per_m)
+        x, y, across = _num(ell.x_m), _num(top - ell.depth_m), ACROSS_SEMIAXIS_CELLS * sl.cell_m
+        axes = f"{_num(ell.half_width_m)} {_num(ell.half_height_m)} {_num(across)}"
+        objects.append(f"#ellipsoid: {x} {y} 0 {axes} {material}")
+    for k, rect in enumerate(() if without_objects else sl.rects):
+        material = _material(lines, f"rect{k}", rect.eps_r, rect.sigma_s_per_m)
+        x0, x1 = _num(rect.x_min_m), _num(rect.x_max_m)
+        y0, y1 = _num(top - rect.bottom_m), _num(top - rect.top_m)
+        objects.append(f"#box: {x0} {y0} 0 {x1} {y1} {c} {material}")
     lines += [
         f"#waveform: ricker 1 {_num(sl.freq_hz)} source_wavelet",
         f"#hertzian_dipole: z {_num(sl.first_tx_x_m)} {_num(top)} 0 source_wavelet",
@@ -385,9 +522,18 @@ def to_gprmax_input(sl: Slice2D, without_objects: bool = False) -> str:
         f"#src_steps: {_num(sl.step_m)} 0 0",
         f"#rx_steps: {_num(sl.step_m)} 0 0",
         ground,
+        *layers,
         *objects,
     ]
     return "\n".join(lines) + "\n"
+
+
+def _material(lines: list[str], name: str, eps_r: float | None, sigma_s_per_m: float) -> str:
+    """The gprMax material of an object: ``pec``, or ``name`` defined by a line appended."""
+    if eps_r is None:
+        return "pec"
+    lines.append(f"#material: {_num(eps_r)} {_num(sigma_s_per_m)} 1 0 {name}")
+    return name
 
 
 def _import_optional(name: str) -> ModuleType:
@@ -508,20 +654,9 @@ def run_gprmax(
     (``#src_steps`` / ``#rx_steps``), and writes one file per model; they are merged here.
     ``seconds_per_trace`` times the gprMax call only (model builds included).
     """
-    workdir = Path(workdir)
-    workdir.mkdir(parents=True, exist_ok=True)
-    infile = workdir / ("background.in" if without_objects else "slice.in")
-    infile.write_text(to_gprmax_input(sl, without_objects=without_objects))
-    files = _output_files(infile, sl.n_traces)
-    for stale in files:
-        stale.unlink(missing_ok=True)
-    start = time.perf_counter()
-    if invocation is Invocation.IN_PROCESS:
-        _run_in_process(infile, sl.n_traces)
-    else:
-        _run_subprocess(infile, sl.n_traces)
-    elapsed = time.perf_counter() - start
-    traces, dt_ns = read_gprmax_traces(files)
+    infile = Path(workdir) / ("background.in" if without_objects else "slice.in")
+    text = to_gprmax_input(sl, without_objects=without_objects)
+    traces, dt_ns, elapsed = run_gprmax_input(text, infile, sl.n_traces, invocation=invocation)
     return GprMaxResult(
         traces=traces,
         dt_ns=dt_ns,
@@ -529,3 +664,61 @@ def run_gprmax(
         midpoint_x_m=sl.midpoint_x_m,
         seconds_per_trace=elapsed / sl.n_traces,
     )
+
+
+def run_gprmax_input(
+    text: str,
+    infile: Path,
+    n_models: int,
+    component: str = "Ez",
+    invocation: Invocation = Invocation.IN_PROCESS,
+) -> tuple[np.ndarray, float, float]:
+    """Run a gprMax input (2-D or 3-D, one receiver) and merge its per-model traces.
+
+    Parameters
+    ----------
+    text : str
+        The input file's text; with ``n_models > 1`` it moves its source and receiver with
+        ``#src_steps`` / ``#rx_steps`` between the models.
+    infile : pathlib.Path
+        Where to write it (its folder is created if missing); gprMax's output files go beside
+        it and stale ones of the same name are removed first.
+    n_models : int
+        Number of models gprMax runs (one trace each); >= 1.
+    component : str
+        Field component of the receiver to read (``"Ez"``, ``"Ex"``, ...).
+    invocation : Invocation
+        Through gprMax's Python API in this process (default) or as a child process.
+
+    Returns
+    -------
+    traces : numpy.ndarray
+        float32 (n_models, n_samples), the component at the receiver, V/m, time last.
+    dt_ns : float
+        Sample interval (gprMax's time step), ns.
+    elapsed_s : float
+        Wall time of the gprMax call (model builds included), s.
+
+    Raises
+    ------
+    ImportError
+        When gprMax or h5py is not installed.
+    GprMaxError
+        When gprMax fails or does not write its output.
+    """
+    if n_models < 1:
+        raise ValueError(f"n_models must be >= 1, got {n_models}")
+    infile = Path(infile)
+    infile.parent.mkdir(parents=True, exist_ok=True)
+    infile.write_text(text)
+    files = _output_files(infile, n_models)
+    for stale in files:
+        stale.unlink(missing_ok=True)
+    start = time.perf_counter()
+    if invocation is Invocation.IN_PROCESS:
+        _run_in_process(infile, n_models)
+    else:
+        _run_subprocess(infile, n_models)
+    elapsed = time.perf_counter() - start
+    traces, dt_ns = read_gprmax_traces(files, component)
+    return traces, dt_ns, elapsed

@@ -2,14 +2,23 @@
 
 ``main(settings)`` creates the survey through the REST API (with the scene as its ground
 truth), then publishes frames of ``frame_traces`` traces over Zenoh at ``rate_traces_per_s``.
+
+Two engines make the traces (``engine``): the fast ray model
+(:func:`scancloud.forward.simulate_ascans`) or, for a slow true-physics cart, gprMax's 2-D FDTD
+slice along each cart line (:func:`scancloud.gprmax_scene.run_scene_2d`, seconds per trace; it
+needs the ``scancloud[gprmax]`` extra). Both add the antenna's receiver noise for the stacks.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
@@ -18,6 +27,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from clients.rest import ScanCloudClient
 from clients.stream import CartPublisher, open_session
 from scancloud.forward import simulate_ascans
+from scancloud.gprmax_scene import run_scene_2d
 from scancloud.scene import Scene, default_scene
 from scancloud.trajectory import Trajectory, lawnmower
 from schemas.api import SurveyCreate
@@ -46,6 +56,18 @@ class SimulatorSettings(BaseSettings):
     seed: int = Field(default=0, description="seed of the receiver noise")
     wait_stored_s: float = Field(
         default=60.0, ge=0, description="wait (at most) until the service stored every A-scan sent"
+    )
+    engine: Literal["fast", "gprmax"] = Field(
+        default="fast",
+        description="forward engine: fast (ray model) or gprmax (2-D FDTD slice per line, slow)",
+    )
+    gprmax_cell_m: float = Field(
+        default=0.005,
+        gt=0,
+        description="FDTD cell of the gprmax engine, m (divides trace spacing and antenna offset)",
+    )
+    gprmax_threads: int | None = Field(
+        default=None, ge=1, description="OpenMP threads of gprMax (default: gprMax's own)"
     )
 
 
@@ -79,8 +101,55 @@ def plan(settings: SimulatorSettings, scene: Scene) -> Trajectory:
     return lawnmower(scene.area, settings.line_spacing_m, settings.trace_spacing_m)
 
 
+def line_runs(path: Trajectory, lo: int, hi: int) -> Iterator[tuple[int, int]]:
+    """``[a, b)`` pieces of the traces ``[lo, hi)`` that lie on one line (same y and heading)."""
+    y, heading = path.y_m[lo:hi], path.heading_rad[lo:hi]
+    changes = np.flatnonzero((np.diff(y) != 0) | (np.diff(heading) != 0)) + 1
+    edges = [0, *changes.tolist(), hi - lo]
+    for a, b in itertools.pairwise(edges):
+        yield lo + a, lo + b
+
+
+def gprmax_samples(
+    settings: SimulatorSettings,
+    scene: Scene,
+    path: Trajectory,
+    lo: int,
+    hi: int,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """Traces ``[lo, hi)`` of the path through gprMax, float32 (hi - lo, n_samples), noisy.
+
+    Each piece on one line is one :func:`scancloud.gprmax_scene.run_scene_2d` call (a frame
+    that spans two lines runs twice) in a temporary folder; receiver noise of std
+    ``noise_std / sqrt(stacks)`` from ``rng`` is added as in the fast engine.
+    """
+    pieces = []
+    with tempfile.TemporaryDirectory(prefix="scancloud-gprmax-") as tmp:
+        for a, b in line_runs(path, lo, hi):
+            pieces.append(
+                run_scene_2d(
+                    scene,
+                    float(path.y_m[a]),
+                    path.x_m[a:b],
+                    Path(tmp) / f"traces{a}",
+                    cell_m=settings.gprmax_cell_m,
+                    heading_rad=float(path.heading_rad[a]),
+                    omp_threads=settings.gprmax_threads,
+                )
+            )
+    samples = np.concatenate(pieces)
+    noise_std = np.float32(scene.antenna.noise_std / np.sqrt(settings.stacks))
+    samples += rng.standard_normal(samples.shape, dtype=np.float32) * noise_std
+    return samples
+
+
 def frames(settings: SimulatorSettings, scene: Scene, path: Trajectory, start_s: float):
-    """The survey's frames in order (generated lazily, one frame at a time)."""
+    """The survey's frames in order (generated lazily, one frame at a time).
+
+    ``settings.engine`` picks the traces' engine: ``"fast"`` (:func:`simulate_ascans`) or
+    ``"gprmax"`` (:func:`gprmax_samples`, on the same time axis and amplitude unit).
+    """
     rng = np.random.default_rng(settings.seed)
     ant = scene.antenna
     n = len(path)
@@ -88,9 +157,12 @@ def frames(settings: SimulatorSettings, scene: Scene, path: Trajectory, start_s:
         hi = min(lo + settings.frame_traces, n)
         k = hi - lo
         heading = path.heading_rad[lo:hi]
-        samples = simulate_ascans(
-            scene, path.x_m[lo:hi], path.y_m[lo:hi], rng, settings.stacks, heading_rad=heading
-        )
+        if settings.engine == "gprmax":
+            samples = gprmax_samples(settings, scene, path, lo, hi, rng)
+        else:
+            samples = simulate_ascans(
+                scene, path.x_m[lo:hi], path.y_m[lo:hi], rng, settings.stacks, heading_rad=heading
+            )
         seq = settings.first_seq + np.arange(lo, hi, dtype=np.int64)
         yield AscanFrame(
             survey=settings.survey,
