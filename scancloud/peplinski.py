@@ -4,7 +4,12 @@
 0.3-1.3 GHz range, line for line as ``gprMax.materials.PeplinskiSoil.calculate_properties``
 (gprMax 4.0.1, ``materials.py``) evaluates it. :class:`PeplinskiSoil` mirrors gprMax's
 ``#soil_peplinski`` command: the materials it creates across a water-fraction range, and the
-homogeneous equivalent of a fractal mixture of them.
+homogeneous equivalent of a mixture of them in given proportions.
+
+:func:`fractal_field` and :func:`fractal_bins` reproduce how gprMax's ``#fractal_box``
+(``gprMax.fractals.fractal_volume.FractalVolume.generate_fractal_volume``) distributes those
+materials over its cells for a given seed, so :func:`bin_weights` (the whole box) and
+:func:`path_weights` (the cells a ray crosses) give the proportions a simulation really holds.
 
 The only constants that differ between gprMax versions are those of free water
 (:class:`FreeWater`): gprMax 3.x (and the paper's check values) use ``eps_s = 80.1``,
@@ -15,15 +20,19 @@ The only constants that differ between gprMax versions are those of free water
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy import fftpack
 from scipy.constants import epsilon_0
 
 FloatArray = npt.NDArray[np.float64]
 FloatOrArray = float | FloatArray
+IntArray = npt.NDArray[np.intp]
 
 GPRMAX_WATER_FREQ_HZ = 1.3e9
 """Frequency at which gprMax evaluates free water's permittivity, Hz (hard-coded there)."""
@@ -304,49 +313,67 @@ class PeplinskiSoil:
         sigma_eff = sigma + epsilon_0 * delta_eps * omega**2 * tau_s / (1.0 + wt2)
         return eps_r, sigma_eff
 
-    def effective(self, freq_hz: float) -> tuple[float, float]:
-        """Homogeneous equivalent of a fractal mixture of the materials, for travel times.
+    def effective(
+        self, freq_hz: float, weights: npt.ArrayLike | None = None
+    ) -> tuple[float, float]:
+        """Homogeneous equivalent of a mixture of the materials, for travel times.
 
         Parameters
         ----------
         freq_hz : float
             Frequency, Hz, see :meth:`materials`.
+        weights : array_like of float, shape (n_materials,), or None
+            Proportion of each material (index 0 the driest), >= 0, not all zero; normalised
+            to sum 1. For a gprMax fractal box, :func:`bin_weights` of the whole box or
+            :func:`path_weights` along the rays that matter. None weights them equally.
 
         Returns
         -------
         eps_r : float
-            ``mean(sqrt(eps_i))**2``, dimensionless: the CRIM / travel-time average (the mean
-            slowness of a path through equal parts of every material).
+            ``(sum_i w_i sqrt(eps_i))**2``, dimensionless: the CRIM / travel-time average.
         sigma_s_per_m : float
-            ``mean(sigma_i)``, S/m.
+            ``sum_i w_i sigma_i``, S/m.
 
         Notes
         -----
-        The materials are weighted equally. gprMax's fractal box does not use them equally:
-        ``FractalVolume.generate_fractal_volume`` maps the fractal's values to materials with
-        ``np.digitize(v, np.linspace(v.min(), v.max(), n), right=True)``, so material 0 takes
-        only the single minimum cell and the others follow the bell-shaped histogram of the
-        fractal field (for a 64^3 box, dimension 1.5, seed 0 and n = 10, the middle three
-        materials fill about 83 % of the cells). The equal weights here are a documented
-        approximation, not a fit.
+        A ray that spends the fraction ``w_i`` of its length ``L`` in material ``i`` takes
+        ``t = (L / c) sum_i w_i sqrt(eps_i)`` (first-order ray theory: the travel time is the
+        slowness integrated along the unperturbed ray), so ``eps_r`` is the homogeneous medium
+        with the same travel time. The rule holds where the heterogeneity is coarser than the
+        wavelength, which is how gprMax's fractal distributes its variance (see
+        :func:`fractal_field`: power ``|k|^(-2 D)``, the largest scales dominate). For a mixture
+        much finer than the wavelength the quasi-static limit would apply instead, and for the
+        2-D TMz field (``E_z`` along every interface) that is the arithmetic mean
+        ``sum_i w_i eps_i``. For a 5 to 15 % water range the two differ by 1 % in ``eps_r``
+        with equal weights and by 0.2 % with a fractal box's bell-shaped histogram.
+
+        What matters more is *which* weights: a fractal box's materials are neither used
+        equally nor uniformly in space. :func:`fractal_bins` maps the field's minimum alone
+        to material 0 and the rest to materials 1 .. n - 1 in equal value bins, so the
+        histogram is bell-shaped and centred half a material above the middle; and since the
+        field's variance sits in box-sized blobs, the soil above one buried object can be
+        wetter or drier than the box as a whole by several materials' worth.
         """
         eps_r, sigma = self.materials(freq_hz)
-        return float(np.mean(np.sqrt(eps_r)) ** 2), float(np.mean(sigma))
+        w = self._normalised(weights)
+        return float(np.dot(w, np.sqrt(eps_r)) ** 2), float(np.dot(w, sigma))
 
-    def clutter_contrast(self, freq_hz: float) -> float:
+    def clutter_contrast(self, freq_hz: float, weights: npt.ArrayLike | None = None) -> float:
         """Rms normal-incidence reflection coefficient of the materials against the mixture.
 
         Parameters
         ----------
         freq_hz : float
             Frequency, Hz, see :meth:`materials`.
+        weights : array_like of float, shape (n_materials,), or None
+            Proportion of each material, see :meth:`effective`; None weights them equally.
 
         Returns
         -------
         float
-            ``sqrt(mean(R_k**2))`` over ``R_k = (n_eff - n_k) / (n_eff + n_k)``,
-            ``n_k = sqrt(eps_k)``, ``n_eff = sqrt(eps_eff)`` of :meth:`effective`;
-            dimensionless, in [0, 1].
+            ``sqrt(sum_k w_k R_k**2)`` over ``R_k = (n_eff - n_k) / (n_eff + n_k)``,
+            ``n_k = sqrt(eps_k)``, ``n_eff = sqrt(eps_eff)`` of :meth:`effective` with the same
+            weights; dimensionless, in [0, 1].
 
         Notes
         -----
@@ -354,10 +381,22 @@ class PeplinskiSoil:
         strength of the clutter a fractal mixture of the materials shows (it does not depend
         on how finely the water range is split).
         """
+        w = self._normalised(weights)
         n = np.sqrt(self.materials(freq_hz)[0])
-        n_eff = np.sqrt(self.effective(freq_hz)[0])
+        n_eff = np.sqrt(self.effective(freq_hz, w)[0])
         r = (n_eff - n) / (n_eff + n)
-        return float(np.sqrt(np.mean(r**2)))
+        return float(np.sqrt(np.dot(w, r**2)))
+
+    def _normalised(self, weights: npt.ArrayLike | None) -> FloatArray:
+        """``weights`` as float64 (n_materials,) summing to 1; equal ones for None."""
+        if weights is None:
+            return np.full(self.n_materials, 1.0 / self.n_materials)
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape != (self.n_materials,):
+            raise ValueError(f"weights must have shape ({self.n_materials},), got {w.shape}")
+        if not (np.all(w >= 0.0) and w.sum() > 0.0):
+            raise ValueError(f"weights must be >= 0 and not all zero, got {w}")
+        return w / w.sum()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-compatible dict (floats, an int and the nested ``water`` dict)."""
@@ -372,6 +411,213 @@ class PeplinskiSoil:
         if "water" in d:
             d["water"] = FreeWater(**d["water"])
         return cls(**d)
+
+
+def fractal_field(
+    shape: tuple[int, int, int],
+    dimension: float,
+    seed: int | None,
+    weighting: Sequence[float] = (1.0, 1.0, 1.0),
+    dtype: npt.DTypeLike = np.float32,
+) -> npt.NDArray[np.floating]:
+    """The random field gprMax's ``#fractal_box`` draws its materials from, before binning.
+
+    Parameters
+    ----------
+    shape : tuple of 3 int
+        Cells of the box along x, y, z, each >= 1 (a 2-D TMz slice is ``(nx, ny, 1)``).
+    dimension : float
+        The box's fractal dimension ``D``, >= 0.
+    seed : int or None
+        The box's seed (``numpy.random.default_rng(seed)``); None draws a fresh field.
+    weighting : sequence of 3 float
+        The box's x, y, z weightings, >= 0 (``#fractal_box``'s ``1 1 1`` for isotropy).
+    dtype : numpy dtype
+        Precision of the result: float32 as gprMax's default single-precision run stores it
+        (float64 for a double-precision run). The binning is done at this precision.
+
+    Returns
+    -------
+    ndarray, shape ``shape``, dtype ``dtype``
+        Zero-mean fractal field, arbitrary units.
+
+    Notes
+    -----
+    Mirrors ``FractalVolume.generate_fractal_volume`` (gprMax 4.0.1,
+    ``fractals/fractal_volume.py`` lines 212-275) and the Cython ``generate_fractal3D`` it
+    calls, for a 3-D box or the one-cell-thick box of a 2-D TMz model (not the two-cell
+    shadow volume of 2-D TE). The weighting is scaled by ``min(n) / n`` (over the other two
+    axes when exactly one is a single cell), ``w = weighting * scaling``, ``v1 = w * n / 2``;
+    white Gaussian noise
+    ``a`` (``rng.standard_normal(shape)``) is filtered in the Fourier domain,
+
+    .. math:: F_{ijk} = \\frac{\\mathrm{FFT}(a)_{ijk}}{r_{ijk}^{D}}, \\quad
+              r_{ijk} = \\lVert w \\odot ((i, j, k) + \\lfloor n/2 \\rfloor \\bmod n) - v_1
+              \\rVert
+
+    (``r = 0`` becomes ``r^D = 0.9``; ``D`` is passed to Cython as a C float), the DC term is
+    zeroed and the field is the real part of the inverse FFT. Its power spectrum falls as
+    ``|k|^(-2 D)``: for ``D = 1.5`` in 2-D the variance per octave grows with the scale, so
+    the field is dominated by blobs the size of the box.
+
+    Examples
+    --------
+    >>> f = fractal_field((8, 4, 1), 1.5, seed=7)
+    >>> f.shape, f.dtype, bool(abs(f.mean()) < 1e-6)
+    ((8, 4, 1), dtype('float32'), True)
+    """
+    n = np.asarray(shape, dtype=np.intp)
+    w = np.asarray(weighting, dtype=np.float64)
+    if n.shape != (3,) or np.any(n < 1):
+        raise ValueError(f"shape must be 3 cell counts >= 1, got {shape}")
+    if w.shape != (3,) or np.any(w < 0.0):
+        raise ValueError(f"weighting must be 3 values >= 0, got {weighting}")
+    if not dimension >= 0.0:
+        raise ValueError(f"dimension must be >= 0, got {dimension}")
+    long_axes = n > 1 if np.count_nonzero(n == 1) == 1 else np.ones(3, dtype=bool)
+    scaling = np.ones(3)
+    scaling[long_axes] = n[long_axes].min() / n[long_axes]
+    w = w * scaling
+    v1 = w * n / 2.0
+    shifted = np.meshgrid(*((np.arange(m) + m // 2) % m for m in n), indexing="ij")
+    r = np.sqrt(sum((w[a] * shifted[a] - v1[a]) ** 2 for a in range(3)))
+    b = r ** float(np.float32(dimension))
+    b[b == 0.0] = 0.9
+    a = np.random.default_rng(seed=seed).standard_normal(size=tuple(n))
+    spectrum = fftpack.fftn(a) / b
+    spectrum[0, 0, 0] = 0.0
+    return np.ascontiguousarray(np.real(fftpack.ifftn(spectrum)), dtype=dtype)
+
+
+def fractal_bins(field: npt.ArrayLike, n_materials: int) -> IntArray:
+    """Material index of every cell, as gprMax's ``#fractal_box`` bins its field.
+
+    Parameters
+    ----------
+    field : array_like of float, any shape
+        The fractal field (:func:`fractal_field`), or any values to bin.
+    n_materials : int
+        Number of materials, >= 2.
+
+    Returns
+    -------
+    ndarray of intp, shape of ``field``, values in [0, n_materials - 1]
+        Index into the mixing model's materials, 0 the first (for ``#soil_peplinski`` the
+        driest: ``PeplinskiSoil.calculate_properties`` creates them in increasing water
+        fraction and the box stores their IDs in that order, ``material_ids``).
+
+    Notes
+    -----
+    gprMax 4.0.1 (``fractals/fractal_volume.py`` lines 277-283) computes
+    ``np.digitize(v, np.linspace(v.min(), v.max(), n), right=True)``: ``n`` edges, not
+    ``n + 1``, so index 0 holds only the cells equal to the minimum (one cell in practice)
+    and indices 1 .. n - 1 split ``(min, max]`` into ``n - 1`` equal bins. The
+    ``#fractal_box`` build then replaces index ``i`` by ``material_ids[i]``
+    (``user_objects/cmds_geometry/fractal_box.py`` lines 206 and 273-279).
+
+    Examples
+    --------
+    >>> fractal_bins([0.0, 0.1, 0.5, 0.6, 1.0], 3)
+    array([0, 1, 1, 2, 2])
+    """
+    if int(n_materials) != n_materials or n_materials < 2:
+        raise ValueError(f"n_materials must be an integer >= 2, got {n_materials}")
+    v = np.asarray(field)
+    edges = np.linspace(np.amin(v), np.amax(v), int(n_materials))
+    return np.digitize(v, edges, right=True).astype(np.intp)
+
+
+def bin_weights(bins: npt.ArrayLike, n_materials: int) -> FloatArray:
+    """Fraction of the cells that hold each material.
+
+    Parameters
+    ----------
+    bins : array_like of int, any shape, values in [0, n_materials - 1]
+        Material index of each cell (:func:`fractal_bins`).
+    n_materials : int
+        Number of materials, >= 1.
+
+    Returns
+    -------
+    ndarray of float64, shape (n_materials,)
+        Fractions, summing to 1.
+
+    Examples
+    --------
+    >>> bin_weights([[0, 1], [1, 3]], 4)
+    array([0.25, 0.5 , 0.  , 0.25])
+    """
+    b = np.asarray(bins).ravel()
+    if b.size == 0 or b.min() < 0 or b.max() >= n_materials:
+        raise ValueError(f"bins must be non-empty, in [0, {n_materials - 1}]")
+    return np.bincount(b, minlength=n_materials) / b.size
+
+
+def path_weights(
+    bins: npt.ArrayLike,
+    cell_m: float,
+    vertices_m: npt.ArrayLike,
+    n_materials: int,
+    samples_per_cell: int = 16,
+) -> FloatArray:
+    """Fraction of the length of a straight-segment path that lies in each material.
+
+    Parameters
+    ----------
+    bins : array_like of int, shape (nx, ny)
+        Material index of each square cell of a 2-D map (:func:`fractal_bins` of a slice's
+        ground, ``[:, :, 0]``); cell ``(i, j)`` spans ``[i, i + 1) * cell_m`` in x and
+        ``[j, j + 1) * cell_m`` in y.
+    cell_m : float
+        Cell size, m, > 0.
+    vertices_m : array_like of float, shape (k, 2), k >= 2
+        The path's vertices ``(x, y)`` in metres, in the map's frame, inside
+        ``[0, nx cell_m] x [0, ny cell_m]``; several paths can be joined end to end.
+    n_materials : int
+        Number of materials, >= 1.
+    samples_per_cell : int
+        Sample points per cell length along each segment, >= 1.
+
+    Returns
+    -------
+    ndarray of float64, shape (n_materials,)
+        Length fractions, summing to 1: the weights for which
+        :meth:`PeplinskiSoil.effective` gives this path's travel time.
+
+    Notes
+    -----
+    Each segment is cut into ``ceil(samples_per_cell * length / cell_m)`` equal pieces and
+    each piece counts with its length for the cell of its midpoint.
+
+    Examples
+    --------
+    >>> path_weights([[0, 1], [2, 2]], 1.0, [[0.0, 0.5], [2.0, 0.5]], 3)
+    array([0.5, 0. , 0.5])
+    """
+    b = np.asarray(bins)
+    v = np.asarray(vertices_m, dtype=np.float64)
+    if b.ndim != 2:
+        raise ValueError(f"bins must be a 2-D map (nx, ny), got shape {b.shape}")
+    if v.ndim != 2 or v.shape[0] < 2 or v.shape[1] != 2:
+        raise ValueError(f"vertices_m must be (k >= 2, 2), got shape {v.shape}")
+    if not cell_m > 0.0 or samples_per_cell < 1:
+        raise ValueError("need cell_m > 0 and samples_per_cell >= 1")
+    extent = np.array(b.shape) * cell_m
+    if np.any(v < 0.0) or np.any(v > extent * (1.0 + 1e-12)):
+        raise ValueError(f"vertices outside the map [0, {extent[0]}] x [0, {extent[1]}] m")
+    totals = np.zeros(n_materials)
+    for start, stop in itertools.pairwise(v):
+        length = float(np.hypot(*(stop - start)))
+        if length == 0.0:
+            continue
+        pieces = int(np.ceil(samples_per_cell * length / cell_m))
+        t = (np.arange(pieces) + 0.5) / pieces
+        points = start + t[:, None] * (stop - start)
+        ij = np.minimum((points / cell_m).astype(np.intp), np.array(b.shape) - 1)
+        totals += (length / pieces) * np.bincount(b[ij[:, 0], ij[:, 1]], minlength=n_materials)
+    if not totals.sum() > 0.0:
+        raise ValueError("the path has zero length")
+    return totals / totals.sum()
 
 
 def _check_soil(sand: float, clay: float, bulk_g_cm3: float, particle_g_cm3: float) -> None:
