@@ -20,7 +20,14 @@ import numpy as np
 from scancloud.forward import simulate_ascans
 from scancloud.gprmax_engine import Cylinder2D, FractalSoil2D, Slice2D
 from scancloud.medium import Medium
-from scancloud.peplinski import PeplinskiSoil
+from scancloud.peplinski import (
+    WATER_GPRMAX_4,
+    PeplinskiSoil,
+    bin_weights,
+    fractal_bins,
+    fractal_field,
+    path_weights,
+)
 from scancloud.scene import Antenna, Area, ObjectMaterial, Pipe, Scene
 from scancloud.validation import Bscan, BscanComparison, compare_bscans
 
@@ -124,10 +131,13 @@ def gprmax_cases() -> tuple[Case, ...]:
 
 
 def fast_medium(sl: Slice2D) -> Medium:
-    """The fast engine's medium for a slice: Peplinski's effective soil, or the host values."""
+    """The fast engine's medium for a slice: Peplinski's effective soil, or the host values.
+
+    A fractal soil is the travel-time equivalent of the materials gprMax's ``#fractal_box``
+    puts along the apex rays (:func:`soil_weights`), with gprMax 4.0.1's water constants.
+    """
     if sl.soil is None:
         return Medium("host", sl.eps_r, sl.sigma_s_per_m, 0.0)
-
     s = sl.soil
     soil = PeplinskiSoil(
         s.sand_fraction,
@@ -137,9 +147,34 @@ def fast_medium(sl: Slice2D) -> Medium:
         s.water_fraction_low,
         s.water_fraction_high,
         s.n_materials,
+        WATER_GPRMAX_4,
     )
-    eps, sigma = soil.effective(sl.freq_hz)
+    eps, sigma = soil.effective(sl.freq_hz, soil_weights(sl))
     return Medium("peplinski", float(eps), float(sigma), 0.0)
+
+
+def soil_weights(sl: Slice2D) -> np.ndarray:
+    """Proportions of the soil's materials that the slice's reflections travel through.
+
+    gprMax's fractal box is rebuilt from the scene (its cells, dimension and seed; weighting
+    1 1 1 as :func:`~scancloud.gprmax_engine.to_gprmax_input` writes it), never from gprMax's
+    output; the weights are the length fractions along each cylinder's apex rays
+    (transmitter and receiver centred over it, to its crown), averaged over the cylinders;
+    the whole box without any. Returns float64 (n_materials,), summing to 1.
+    """
+    s = sl.soil
+    shape = (round(sl.length_m / sl.cell_m), round(sl.ground_depth_m / sl.cell_m), 1)
+    field = fractal_field(shape, s.fractal_dimension, s.seed)
+    bins = fractal_bins(field, s.n_materials)[:, :, 0]
+    if not sl.cylinders:
+        return bin_weights(bins, s.n_materials)
+    top = sl.ground_depth_m
+    rays = []
+    for c in sl.cylinders:
+        tx, rx = np.clip([c.x_m - sl.offset_m / 2, c.x_m + sl.offset_m / 2], 0.0, sl.length_m)
+        crown = (c.x_m, top - c.depth_m + c.radius_m)
+        rays.append(path_weights(bins, sl.cell_m, [(tx, top), crown, (rx, top)], s.n_materials))
+    return np.mean(rays, axis=0)
 
 
 def fast_scene(sl: Slice2D, with_objects: bool = True) -> Scene:
