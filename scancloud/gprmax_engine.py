@@ -14,7 +14,7 @@ and merges the per-trace output files into one (n_traces, n_samples) array, time
 Besides circular cylinders a slice holds elliptic cylinders (:class:`Ellipse2D`, a pipe crossing
 the line at an angle), rectangles (:class:`Rect2D`, a box or a pipe along the line) and
 horizontal layers under the surface (:class:`scancloud.medium.Layer`). :func:`run_gprmax_input`
-runs any gprMax input text (the 3-D models of :mod:`scancloud.gprmax_scene` use it).
+runs any gprMax input text (the 3-D models of :mod:`scancloud.gprmax_scene3d` use it).
 
 gprMax and h5py are an optional extra (``scancloud[gprmax]``): they are imported only inside
 the functions that run gprMax or read its output, and a clear ImportError says how to install
@@ -116,7 +116,7 @@ class Ellipse2D:
     """An elliptic cylinder perpendicular to the slice, its axes along the line and the depth.
 
     The cut of a pipe that crosses the line at an angle: an ellipse wider than the pipe along
-    the line (see :func:`scancloud.gprmax_scene.slice_from_scene`).
+    the line (see :func:`scancloud.gprmax_scene2d.slice_from_scene`).
 
     Attributes
     ----------

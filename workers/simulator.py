@@ -5,7 +5,7 @@ truth), then publishes frames of ``frame_traces`` traces over Zenoh at ``rate_tr
 
 Two engines make the traces (``engine``): the fast ray model
 (:func:`scancloud.forward.simulate_ascans`) or, for a slow true-physics cart, gprMax's 2-D FDTD
-slice along each cart line (:func:`scancloud.gprmax_scene.run_scene_2d`, seconds per trace; it
+slice along each cart line (:func:`scancloud.gprmax_scene2d.run_scene_2d`, seconds per trace; it
 needs the ``scancloud[gprmax]`` extra). Both add the antenna's receiver noise for the stacks.
 """
 
@@ -27,7 +27,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from clients.rest import ScanCloudClient
 from clients.stream import CartPublisher, open_session
 from scancloud.forward import simulate_ascans
-from scancloud.gprmax_scene import run_scene_2d
+from scancloud.gprmax_scene2d import run_scene_2d
 from scancloud.scene import Scene, default_scene
 from scancloud.trajectory import Trajectory, lawnmower
 from schemas.api import SurveyCreate
@@ -120,7 +120,7 @@ def gprmax_samples(
 ) -> np.ndarray:
     """Traces ``[lo, hi)`` of the path through gprMax, float32 (hi - lo, n_samples), noisy.
 
-    Each piece on one line is one :func:`scancloud.gprmax_scene.run_scene_2d` call (a frame
+    Each piece on one line is one :func:`scancloud.gprmax_scene2d.run_scene_2d` call (a frame
     that spans two lines runs twice) in a temporary folder; receiver noise of std
     ``noise_std / sqrt(stacks)`` from ``rng`` is added as in the fast engine.
     """

@@ -1,4 +1,4 @@
-"""Tests of scancloud.gprmax_scene: our scenes as gprMax slices and 3-D models, and real runs.
+"""Tests of scancloud.gprmax_scene{,2d,3d}: scenes as gprMax slices and 3-D models, and real runs.
 
 The geometry tests need no gprMax; the runs are skipped when gprMax or h5py (the ``[gprmax]``
 extra) is missing. Runs use one OpenMP thread: on a shared, oversubscribed machine gprMax's
@@ -16,18 +16,12 @@ import pytest
 from scancloud.amplitude import envelope
 from scancloud.forward import simulate_ascans
 from scancloud.gprmax_engine import Cylinder2D, Rect2D, to_gprmax_input
-from scancloud.gprmax_scene import (
+from scancloud.gprmax_scene import MARGIN_CELLS, PML_CELLS, clutter_eps_r, to_antenna_axis
+from scancloud.gprmax_scene2d import box_interval, cut_pipe, run_scene_2d, slice_from_scene
+from scancloud.gprmax_scene3d import (
     CELL_BUDGET_3D,
-    MARGIN_CELLS,
-    PML_CELLS,
-    box_interval,
-    clutter_eps_r,
-    cut_pipe,
     direct_wave_peak_3d,
-    run_scene_2d,
     run_scene_3d,
-    slice_from_scene,
-    to_antenna_axis,
     to_gprmax_input_3d,
 )
 from scancloud.medium import C0_M_PER_NS, DEFAULT_MEDIA, Medium, reflection_coefficient
