@@ -10,8 +10,16 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from schemas.api import (
+    AnalysisCreate,
+    AnalysisPage,
+    AnalysisPublic,
+    AscanMetaPage,
     FrameAccepted,
     QueryResult,
+    RewardIn,
+    RewardPage,
+    RewardsCreate,
+    RewardsStored,
     SurveyCreate,
     SurveyPublic,
     SurveyStats,
@@ -49,6 +57,11 @@ class ScanCloudClient:
 
     def _request(self, method: str, url: str, **kw: Any) -> httpx.Response:
         r = self.http.request(method, url, **kw)
+        self._raise_for_error(r)
+        return r
+
+    @staticmethod
+    def _raise_for_error(r: httpx.Response) -> None:
         if r.status_code >= 400:
             try:
                 body = r.json()
@@ -57,7 +70,6 @@ class ScanCloudClient:
                 )
             except ValueError:
                 raise ApiError(r.status_code, "error", r.text) from None
-        return r
 
     # health
     def ready(self) -> bool:
@@ -135,6 +147,67 @@ class ScanCloudClient:
         r = self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/bscan", params=params)
         return r.content if png else r.json()
 
+    def ascans(
+        self,
+        survey_id: str,
+        cart: str | None = None,
+        after_seq: int | None = None,
+        cursor: str | None = None,
+        limit: int = 1000,
+    ) -> AscanMetaPage:
+        """One page of the A-scan index (no samples) in (cart, seq) order."""
+        params = _params(cart=cart, after_seq=after_seq, cursor=cursor, limit=limit)
+        r = self._request("GET", f"/v1/surveys/{survey_id}/ascans", params=params)
+        return AscanMetaPage.model_validate(r.json())
+
+    # analyses and rewards
+    def post_analysis(self, survey_id: str, body: AnalysisCreate) -> AnalysisPublic:
+        """Store an analysis (and its rewards); posting the same last_point_id again returns
+        the stored one."""
+        r = self._request(
+            "POST", f"/v1/surveys/{survey_id}/analyses", json=body.model_dump(mode="json")
+        )
+        return AnalysisPublic.model_validate(r.json())
+
+    def analyses(self, survey_id: str, after_id: int = 0, limit: int = 100) -> AnalysisPage:
+        """One page of analyses with id > after_id, in id order."""
+        r = self._request(
+            "GET",
+            f"/v1/surveys/{survey_id}/analyses",
+            params={"after_id": after_id, "limit": limit},
+        )
+        return AnalysisPage.model_validate(r.json())
+
+    def latest_analysis(self, survey_id: str) -> AnalysisPublic | None:
+        """The newest analysis of the survey, None when it has none (unknown survey: error)."""
+        r = self.http.get(f"/v1/surveys/{survey_id}/analyses/latest")
+        if r.status_code == 404:
+            self.survey(survey_id)  # raises ApiError when the survey itself does not exist
+            return None
+        self._raise_for_error(r)
+        return AnalysisPublic.model_validate(r.json())
+
+    def post_rewards(self, survey_id: str, rewards: list[RewardIn]) -> RewardsStored:
+        """Store rewards once per (cart, step); returns how many were new and duplicates."""
+        body = RewardsCreate(rewards=rewards)
+        r = self._request(
+            "POST", f"/v1/surveys/{survey_id}/rewards", json=body.model_dump(mode="json")
+        )
+        return RewardsStored.model_validate(r.json())
+
+    def rewards(
+        self,
+        survey_id: str,
+        cart: str | None = None,
+        after_step: int | None = None,
+        cursor: str | None = None,
+        limit: int = 1000,
+    ) -> RewardPage:
+        """One page of rewards in (cart, step) order."""
+        params = _params(cart=cart, after_step=after_step, cursor=cursor, limit=limit)
+        r = self._request("GET", f"/v1/surveys/{survey_id}/rewards", params=params)
+        return RewardPage.model_validate(r.json())
+
     # sql
     def query(self, sql: str, limit: int = 10_000) -> QueryResult:
         r = self._request("POST", "/v1/query", json={"sql": sql, "limit": limit})
@@ -149,3 +222,8 @@ class ScanCloudClient:
             headers={"content-type": "application/vnd.apache.arrow.stream"},
         )
         return FrameAccepted.model_validate(r.json())
+
+
+def _params(**values: Any) -> dict[str, Any]:
+    """Query parameters without the ones left as None."""
+    return {k: v for k, v in values.items() if v is not None}

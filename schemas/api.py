@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from datetime import datetime
 from enum import StrEnum
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from schemas.ids import ID_PATTERN
+from schemas.ids import ID_PATTERN, check_id
 
 
 class ErrorPublic(BaseModel):
@@ -160,3 +161,175 @@ class FrameRejectedMsg(BaseModel):
     reason: str
     message: str
     t_s: float
+
+
+# --- analyses and rewards (written by the RoI worker) -------------------------------------
+
+_FINITE = ConfigDict(extra="forbid", allow_inf_nan=False)
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
+ThresholdPair = Annotated[list[float], Field(min_length=2, max_length=2)]
+MAX_LIST_ITEMS = 100_000
+
+
+def _check_finite_json(value: Any, where: str) -> None:
+    """Reject NaN / Inf anywhere inside a free-form JSON value (it cannot be sent back)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{where} must be a finite number, got {value}")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_finite_json(v, f"{where}.{k}")
+    elif isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            _check_finite_json(v, f"{where}[{i}]")
+
+
+class RoiBox(BaseModel):
+    """Axis-aligned bounds of a region of interest, metres (depth positive down)."""
+
+    model_config = _FINITE
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    depth_min: float
+    depth_max: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> RoiBox:
+        for axis in ("x", "y", "depth"):
+            if getattr(self, f"{axis}_min") > getattr(self, f"{axis}_max"):
+                raise ValueError(f"roi_box needs {axis}_min <= {axis}_max")
+        return self
+
+
+class RewardIn(BaseModel):
+    """The reward of one cart step; stored once per (survey, cart, step)."""
+
+    model_config = _FINITE
+
+    cart: str = Field(description="cart id")
+    step: int = Field(ge=0, description="the cart's step index (the idempotency key)")
+    seq: int | None = Field(default=None, ge=0, description="A-scan seq the step ended at")
+    r_amp: float | None = None
+    r_roi: float | None = None
+    r_sc: float | None = None
+    reward: float
+
+    @field_validator("cart")
+    @classmethod
+    def _cart_id(cls, value: str) -> str:
+        return check_id(value, "cart")
+
+
+class RewardPublic(RewardIn):
+    """A stored reward."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    survey_id: str
+    analysis_id: int | None = Field(description="the analysis it was posted with, if any")
+    created_at: datetime
+
+
+class RewardsCreate(BaseModel):
+    """A batch of rewards (each stored once; re-posted ones are counted as duplicates)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    rewards: list[RewardIn] = Field(max_length=MAX_LIST_ITEMS)
+
+
+class RewardsStored(BaseModel):
+    stored: int = Field(description="rewards newly stored")
+    duplicates: int = Field(description="rewards whose (cart, step) was stored before")
+
+
+class RewardPage(BaseModel):
+    items: list[RewardPublic]
+    next_cursor: str | None = Field(
+        description="pass as ?cursor= for the next page (``<cart>:<step>``); null at the end"
+    )
+
+
+class AnalysisFields(BaseModel):
+    """What one RoI / classification pass found, up to a point id of the survey."""
+
+    model_config = _FINITE
+
+    last_point_id: int = Field(
+        ge=0, description="newest point id the analysis saw; one analysis per (survey, this)"
+    )
+    n_points: int = Field(ge=0, description="points the analysis read")
+    roi_n_points: int | None = Field(default=None, ge=0, description="points inside the RoI")
+    roi_box: RoiBox | None = None
+    thresholds: dict[str, ThresholdPair] | None = Field(
+        default=None, description="axis -> [t_low, t_high] (Otsu thresholds)"
+    )
+    entropies: dict[str, list[float | None]] | None = Field(
+        default=None, description="axis -> entropy per bin or per step"
+    )
+    volume_m3: float | None = Field(default=None, ge=0, description="alpha-shape RoI volume")
+    class_probs: dict[str, Probability] | None = Field(
+        default=None, description="class -> probability, each in [0, 1]"
+    )
+    label: str | None = Field(default=None, max_length=200)
+    class_entropy: float | None = Field(default=None, ge=0)
+    r_roi: float | None = None
+    r_sc: float | None = None
+    properties: dict[str, Any] | None = Field(
+        default=None,
+        description="free-form estimates: material probabilities, depth_m, size_m, "
+        "orientation_deg, ...",
+    )
+
+    @field_validator("properties")
+    @classmethod
+    def _finite_properties(cls, value: dict[str, Any] | None) -> dict[str, Any] | None:
+        if value is not None:
+            _check_finite_json(value, "properties")
+        return value
+
+
+class AnalysisCreate(AnalysisFields):
+    """An analysis and the rewards it produced, stored in one transaction."""
+
+    rewards: list[RewardIn] = Field(default_factory=list, max_length=MAX_LIST_ITEMS)
+
+
+class AnalysisPublic(AnalysisFields):
+    """A stored analysis."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    id: int = Field(description="monotonic analysis id; the cursor of ?after_id=")
+    survey_id: str
+    created_at: datetime
+
+
+class AnalysisPage(BaseModel):
+    items: list[AnalysisPublic]
+    next_cursor: int | None = Field(
+        description="pass as ?after_id= for the next page; null at the end"
+    )
+
+
+class AscanMetaPublic(BaseModel):
+    """The index row of one stored A-scan (no samples)."""
+
+    cart: str
+    seq: int
+    t_s: float
+    x_m: float
+    y_m: float
+    heading_rad: float
+    stacks: int
+    n_points: int = Field(description="ScanCloud points picked from it")
+    r_amp: float = Field(description="strongest normalised envelope peak (0 when none)")
+
+
+class AscanMetaPage(BaseModel):
+    items: list[AscanMetaPublic]
+    next_cursor: str | None = Field(
+        description="pass as ?cursor= for the next page (``<cart>:<seq>``); null at the end"
+    )

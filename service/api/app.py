@@ -9,6 +9,7 @@ from fastapi import FastAPI
 
 from service.api import (
     errors,
+    routes_analyses,
     routes_ascans,
     routes_frames,
     routes_health,
@@ -38,13 +39,15 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         description="ScanCloud points, raw A-scans and analyses of GPR surveys",
     )
     errors.install(app)
-    for module in (
-        routes_health,
-        routes_surveys,
-        routes_points,
-        routes_ascans,
-        routes_query,
-        routes_frames,
+    for router in (
+        routes_health.router,
+        routes_surveys.router,
+        routes_points.router,
+        routes_ascans.router,
+        routes_ascans.survey_router,
+        routes_analyses.router,
+        routes_query.router,
+        routes_frames.router,
     ):
-        app.include_router(module.router)
+        app.include_router(router)
     return app

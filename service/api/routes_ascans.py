@@ -1,4 +1,9 @@
-"""Raw A-scans and B-scans of a cart, read from the sealed segments."""
+"""Raw A-scans and B-scans of a cart, read from the sealed segments; the A-scan index of a survey.
+
+``router`` serves one cart's traces under ``/v1/surveys/{survey_id}/carts/{cart}``;
+``survey_router`` lists the A-scan index rows (no samples) of a survey under
+``/v1/surveys/{survey_id}/ascans``.
+"""
 
 from __future__ import annotations
 
@@ -7,13 +12,32 @@ from typing import Annotated, Literal
 import numpy as np
 from fastapi import APIRouter, Query, Response
 
-from schemas.api import AscanPublic, BscanPublic, ErrorPublic
+from schemas.api import AscanMetaPage, AscanPublic, BscanPublic, ErrorPublic
+from schemas.ids import ID_PATTERN
 from service.api.deps import CartId, CursorDep, RuntimeDep, SurveyDep
 from service.api.images import bscan_png
 from service.errors import BadRequestError, NotFoundError
-from service.store import queries
+from service.store import analyses, queries
 
 router = APIRouter(prefix="/v1/surveys/{survey_id}/carts/{cart}", tags=["ascans"])
+survey_router = APIRouter(prefix="/v1/surveys/{survey_id}", tags=["ascans"])
+MAX_ASCAN_INDEX_PAGE = 100_000
+
+
+@survey_router.get("/ascans", response_model=AscanMetaPage, responses={404: {"model": ErrorPublic}})
+def list_ascans(
+    survey: SurveyDep,
+    cur: CursorDep,
+    cart: Annotated[str | None, Query(pattern=ID_PATTERN, description="only this cart")] = None,
+    after_seq: Annotated[int | None, Query(ge=-1, description="only seq > after_seq")] = None,
+    cursor: Annotated[
+        str | None, Query(max_length=100, description="next_cursor of the previous page")
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=MAX_ASCAN_INDEX_PAGE)] = 1000,
+) -> dict:
+    """Index rows of the stored A-scans (position, stacks, points, r_amp) in (cart, seq) order."""
+    items, next_cursor = analyses.list_ascans(cur, survey["id"], cart, after_seq, cursor, limit)
+    return {"items": items, "next_cursor": next_cursor}
 
 
 @router.get("/ascans/{seq}", response_model=AscanPublic, responses={404: {"model": ErrorPublic}})

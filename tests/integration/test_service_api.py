@@ -11,6 +11,7 @@ import pytest
 from PIL import Image
 
 from clients.rest import ApiError, ScanCloudClient
+from migrations.runner import available_migrations
 from schemas.api import SurveyCreate
 from schemas.frames import encode_frame
 
@@ -155,7 +156,7 @@ def test_sql_reads_and_refuses(api: ScanCloudClient) -> None:
 
 def test_health_ready_metrics_and_docs(api: ScanCloudClient) -> None:
     assert api.http.get("/healthz").json() == {"status": "ok"}
-    assert api.http.get("/readyz").json()["schema_version"] == 1
+    assert api.http.get("/readyz").json()["schema_version"] == len(available_migrations())
     text = api.metrics()
     assert "scancloud_traces_stored_total 120.0" in text
     assert api.http.get("/docs").status_code == 200

@@ -18,7 +18,13 @@ from migrations.runner import (
 )
 
 TABLES = {"surveys", "carts", "segments", "ascans", "points", "analyses", "rewards"}
-VIEWS = {"v_points", "v_ascans", "v_surveys"}
+VIEWS = {"v_points", "v_ascans", "v_surveys", "v_analyses", "v_rewards"}
+
+
+def _shipped() -> tuple[list[int], dict[int, str]]:
+    """Versions of the shipped migrations, and version -> checksum."""
+    migrations = available_migrations()
+    return [m.version for m in migrations], {m.version: m.checksum for m in migrations}
 
 
 def _tables(con: duckdb.DuckDBPyConnection) -> set[str]:
@@ -45,13 +51,16 @@ def test_shipped_migrations_are_numbered_from_one() -> None:
 
 def test_migrate_creates_the_schema_on_a_fresh_file(db_path: Path) -> None:
     with duckdb.connect(str(db_path)) as con:
+        versions, _ = _shipped()
         assert current_version(con) == 0
-        assert migrate(con) == [1]
+        assert migrate(con) == versions
         assert _tables(con) == TABLES | {"schema_migrations"}
         assert _views(con) == VIEWS
-        rows = con.execute("SELECT version, name, checksum FROM schema_migrations").fetchall()
-        assert rows == [(1, "initial", available_migrations()[0].checksum)]
-        assert current_version(con) == 1
+        rows = con.execute(
+            "SELECT version, name, checksum FROM schema_migrations ORDER BY version"
+        ).fetchall()
+        assert rows == [(m.version, m.name, m.checksum) for m in available_migrations()]
+        assert current_version(con) == versions[-1]
         # the views bind: they can be queried on the empty store
         for view in VIEWS:
             assert con.execute(f"SELECT count(*) FROM {view}").fetchone() == (0,)
@@ -61,10 +70,12 @@ def test_migrate_again_applies_nothing(db_path: Path) -> None:
     with duckdb.connect(str(db_path)) as con:
         migrate(con)
         assert migrate(con) == []
-        assert con.execute("SELECT count(*) FROM schema_migrations").fetchone() == (1,)
+        count = con.execute("SELECT count(*) FROM schema_migrations").fetchone()
+        assert count == (len(available_migrations()),)
 
 
-def test_reopened_file_keeps_version_one(db_path: Path) -> None:
+def test_reopened_file_keeps_its_version(db_path: Path) -> None:
+    versions, checksums = _shipped()
     with duckdb.connect(str(db_path)) as con:
         migrate(con)
         con.execute(
@@ -72,8 +83,8 @@ def test_reopened_file_keeps_version_one(db_path: Path) -> None:
             "max_depth_m) VALUES ('s1', 0.1, 0, 1, 0, 1, 2)"
         )
     with duckdb.connect(str(db_path)) as con:
-        assert current_version(con) == 1
-        assert applied_versions(con) == {1: available_migrations()[0].checksum}
+        assert current_version(con) == versions[-1]
+        assert applied_versions(con) == checksums
         assert migrate(con) == []
         assert con.execute("SELECT id FROM surveys").fetchall() == [("s1",)]
 
@@ -119,11 +130,12 @@ def test_failed_migration_leaves_no_partial_state(
         with pytest.raises(duckdb.Error, match="NOT_A_TYPE"):
             migrate(con)
         assert "half_done" not in _tables(con)
-        assert applied_versions(con) == {1: shipped[0].checksum}  # version 1 stays committed
+        # the shipped versions stay committed
+        assert applied_versions(con) == {m.version: m.checksum for m in shipped}
         assert _tables(con) >= TABLES
     with duckdb.connect(str(db_path)) as con:  # and so it is on disk
         assert "half_done" not in _tables(con)
-        assert current_version(con) == 1
+        assert current_version(con) == shipped[-1].version
 
 
 def test_failed_first_migration_leaves_an_empty_store(
@@ -138,7 +150,7 @@ def test_failed_first_migration_leaves_an_empty_store(
         assert current_version(con) == 0
     monkeypatch.undo()  # the shipped migrations again
     with duckdb.connect(str(db_path)) as con:
-        assert migrate(con) == [1]  # a later good run starts from a clean slate
+        assert migrate(con) == _shipped()[0]  # a later good run starts from a clean slate
 
 
 def test_gap_in_migration_files_is_refused(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
@@ -156,3 +168,28 @@ def test_gap_in_migration_files_is_refused(monkeypatch: pytest.MonkeyPatch, tmp_
     monkeypatch.setattr(runner, "resources", _Files)
     with pytest.raises(MigrationError, match=r"\[1, 3\]"):
         runner.available_migrations()
+
+
+def test_version_one_store_upgrades_to_the_analysis_keys(
+    db_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    shipped = available_migrations()
+    monkeypatch.setattr(runner, "available_migrations", lambda: shipped[:1])
+    with duckdb.connect(str(db_path)) as con:
+        assert migrate(con) == [1]
+        con.execute(
+            "INSERT INTO analyses (id, survey_id, last_point_id, n_points) VALUES (1, 's1', 10, 5)"
+        )
+    monkeypatch.undo()
+    with duckdb.connect(str(db_path)) as con:
+        assert migrate(con) == [m.version for m in shipped[1:]]
+        assert con.execute("SELECT analysis_id, n_rewards FROM v_analyses").fetchall() == [(1, 0)]
+        # one analysis per (survey, last_point_id): the idempotency key of POST /analyses
+        with pytest.raises(duckdb.ConstraintException, match="unique"):
+            con.execute(
+                "INSERT INTO analyses (id, survey_id, last_point_id, n_points) "
+                "VALUES (2, 's1', 10, 5)"
+            )
+        con.execute(
+            "INSERT INTO analyses (id, survey_id, last_point_id, n_points) VALUES (2, 's2', 10, 5)"
+        )
