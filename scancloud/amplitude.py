@@ -55,7 +55,7 @@ class AmplitudeConfig:
     """
 
     k_peaks: int = 3
-    threshold: float = 0.02
+    threshold: float = 0.002
     stack: int = 1
     background_span: int = 256
     mute_periods: float = 1.5

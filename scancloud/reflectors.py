@@ -36,8 +36,15 @@ from scancloud.scene import Box, Pipe
 FloatArray = npt.NDArray[np.float64]
 Arrivals = tuple[FloatArray, FloatArray]
 
-SPREADING_REF_M = 1.0
-"""Two-way path at which a flat perfect reflector (R = -1, no loss) returns amplitude 1, m."""
+SPREADING_REF_M = 0.206
+"""Two-way path at which a flat perfect reflector (R = -1, no loss) returns amplitude 1, m.
+
+Calibrated against gprMax 3-D for the default antenna (500 MHz, Tx-Rx 0.1 m; see
+``docs/physics.md``, amplitude calibration). The echo-to-direct-wave ratio of FDTD depends on
+the antenna (the direct wave of a dipole pair on the ground is a near-field quantity): the
+same fit gives 0.105 m at 1 GHz and 0.05 m, 0.27 m at 1 GHz and 0.1 m. The engine keeps one
+constant, right for the default antenna; other antennas get echo levels off by that ratio.
+"""
 DIFFRACTION_COEFFICIENT = 0.3
 """Amplitude of an end or edge diffraction relative to the specular reflection of that body."""
 ROUGHNESS_MODES = 8

@@ -60,7 +60,7 @@ class Antenna:
     n_samples: int = 512
     dt_ns: float = 0.1
     time_zero_sample: int = 32
-    noise_std: float = 0.002
+    noise_std: float = 0.0002
 
     def __post_init__(self) -> None:
         if not (self.freq_hz > 0 and self.dt_ns > 0 and self.n_samples > 0):

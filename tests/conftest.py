@@ -52,7 +52,7 @@ def make_frame(
     x = seq * 0.02
     direct = ricker(t - 0.33, 5e8)[None, :]
     reflector = 0.3 * np.exp(-((x - 1.0) ** 2) / 0.05)[:, None] * ricker(t - 8.0, 5e8)[None, :]
-    noise = 0.002 * rng.standard_normal((n, ns))
+    noise = 0.0002 * rng.standard_normal((n, ns))
     samples = (direct + reflector + noise).astype(np.float32)
     fields = dict(
         survey=survey,

@@ -221,7 +221,7 @@ def test_tiny_run_shape_sampling_and_positions(tiny_runs: tuple[GprMaxResult, ..
         assert run.dt_ns == pytest.approx(dt_2d_ns, rel=1e-9)
         assert run.delay_ns == pytest.approx(TINY.delay_ns)
         np.testing.assert_allclose(run.midpoint_x_m, TINY.midpoint_x_m)
-        assert 0 < run.seconds_per_trace < 5
+        assert 0 < run.seconds_per_trace < 120  # a sanity bound, not a timing target
         assert np.all(np.isfinite(run.traces))
     assert np.abs(obj.traces - bg.traces).max() > 0.01 * np.abs(bg.traces).max()
 

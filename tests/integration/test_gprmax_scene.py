@@ -300,3 +300,14 @@ def test_3d_sphere_echo_arrives_at_the_two_way_time(gprmax_available: None, tmp_
     (t_ns,) = _peak_times_ns(full, empty, SPHERE_ANTENNA)
     expected = 2 * math.hypot(0.2 - 0.06, 0.05) / (C0_M_PER_NS / 2.0)  # via the sphere's top
     assert t_ns == pytest.approx(expected, rel=0.05)
+    # the echo level over the direct wave: the fast engine's calibration (SPREADING_REF_M,
+    # measured at 5 mm cells) holds on this coarser grid within its discretisation
+    rng = np.random.default_rng(0)
+    bare = with_objects(SPHERE_SCENE, ())
+    fast = simulate_ascans(SPHERE_SCENE, [0.1], [0.1], rng) - simulate_ascans(
+        bare, [0.1], [0.1], rng
+    )
+    ratio = (
+        envelope(fast.astype(np.float64)).max() / envelope((full - empty).astype(np.float64)).max()
+    )
+    assert 0.6 < ratio < 1.6, ratio

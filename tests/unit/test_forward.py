@@ -16,6 +16,7 @@ from scancloud.forward import (
     synthesise,
 )
 from scancloud.medium import C0_M_PER_NS, Medium
+from scancloud.reflectors import SPREADING_REF_M
 from scancloud.scene import (
     Antenna,
     ObjectMaterial,
@@ -72,7 +73,7 @@ def test_sphere_arrivals_exact_geometry_and_amplitude() -> None:
     p = np.array([0.0, 0.0, 1.0]) + 0.5 * np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0)
     path = np.linalg.norm(p - tx[0]) + np.linalg.norm(p - rx[0])
     alpha = 0.5 * 0.01 * 376.730313668 / 2.0
-    expected = -0.6 / path * math.exp(-alpha * path) * 0.5 * (1.0 / (1.0 + path))
+    expected = -0.6 * SPREADING_REF_M / path * math.exp(-alpha * path) * 0.5 * (1.0 / (1.0 + path))
     assert time_ns.shape == amplitude.shape == (1, 1)
     assert time_ns[0, 0] == pytest.approx(path / (C0_M_PER_NS / 2.0), rel=1e-12)
     assert amplitude[0, 0] == pytest.approx(expected, rel=1e-7)
@@ -157,7 +158,7 @@ def test_noise_std_scales_as_one_over_sqrt_stacks() -> None:
         noisy = simulate_ascans(scene, x, x, np.random.default_rng(stacks), stacks=stacks)
         stds.append(float(np.std(noisy - clean)))
     # the clutter is fixed by the scene, so the difference is the noise alone
-    np.testing.assert_allclose(stds, 0.002 / np.sqrt([1, 4, 16, 100]), rtol=0.02)
+    np.testing.assert_allclose(stds, scene.antenna.noise_std / np.sqrt([1, 4, 16, 100]), rtol=0.02)
 
 
 def test_stacks_per_trace() -> None:
@@ -181,7 +182,7 @@ def test_same_seed_same_traces_different_seed_different_noise() -> None:
     assert a.shape == (8, 512)
     np.testing.assert_array_equal(a, b)
     diff = a - c
-    assert np.std(diff) == pytest.approx(0.002 * math.sqrt(2), rel=0.1)
+    assert np.std(diff) == pytest.approx(scene.antenna.noise_std * math.sqrt(2), rel=0.1)
 
 
 def test_clutter_is_fixed_by_the_scene_seed_and_grows_with_clutter() -> None:

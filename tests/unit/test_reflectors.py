@@ -20,6 +20,7 @@ from scancloud.forward import (
 )
 from scancloud.medium import DEFAULT_MEDIA, Medium, velocity_m_per_ns
 from scancloud.reflectors import (
+    SPREADING_REF_M,
     box_arrivals,
     far_side_echo,
     layer_arrivals,
@@ -73,7 +74,8 @@ def test_box_top_is_a_flat_mirror_inside_and_diffracts_at_its_edges() -> None:
     ((time_ns, amp),) = box_arrivals((box,), tx, rx, SAND, 500e6)
     assert time_ns[0, 0] == pytest.approx(2 * 0.5 / V)
     r = box.reflection_coefficient(SAND)
-    assert amp[0, 0] == pytest.approx(r * 1.0 / (2 * 0.5), rel=1e-9)  # R L_ref / L, vertical
+    # R L_ref / L, vertical
+    assert amp[0, 0] == pytest.approx(r * SPREADING_REF_M / (2 * 0.5), rel=1e-9)
     assert abs(amp[1, 0]) < 0.3 * abs(amp[0, 0])
 
 
@@ -85,7 +87,8 @@ def test_layer_interfaces_arrive_at_their_two_way_times() -> None:
     np.testing.assert_allclose(times, pavement.interfaces().two_way_time_ns, rtol=1e-12)
     asphalt = pavement.layers[0]
     alpha = Medium("a", asphalt.eps_r, asphalt.sigma_s_per_m, 0.0).attenuation_np_per_m
-    want = pavement.interfaces().reflection[0] / (2 * 0.08) * math.exp(-2 * alpha * 0.08)
+    r = pavement.interfaces().reflection[0]
+    want = r * SPREADING_REF_M / (2 * 0.08) * math.exp(-2 * alpha * 0.08)
     assert arrivals[0][1][0, 0] == pytest.approx(want, rel=1e-9)
 
 
