@@ -60,7 +60,16 @@ class RoiConfig:
         Fraction in [0, 1): a slice whose energy is below this fraction of the mean energy of
         the non-empty slices of its axis is excluded (NaN entropy); empty slices always are.
         A slice holding a stray point or two has a low entropy only because it is nearly
-        empty; 0.05 removes those without touching slices that cross the target.
+        empty; 0.05 removes those without touching slices that cross the target. Ignored when
+        ``floor_energy > 0``.
+    floor_energy : float
+        Energy added to every voxel of the grid, occupied or not, before the entropies: the
+        energy a voxel can hold without yielding a point, ``h**2`` for the ingest's threshold
+        ``h`` (0.002 by default). With it an empty slice is uniform, the highest entropy,
+        so it counts as background instead of being left out, and a cloud made only of an
+        object's echoes still has background slices around the object for Otsu to separate;
+        a slice crossing the object's bright core stays far below ``log n``. 0 disables it
+        (then ``min_slice_energy`` applies).
     alpha_shape_m : float
         Circumradius limit of the kept Delaunay tetrahedra, m (> 0, ``math.inf`` gives the
         convex hull). The default 0.15 m, three lateral voxels, bridges the spacing of the
@@ -98,6 +107,7 @@ class RoiConfig:
     voxel_m: tuple[float, float, float] = (0.05, 0.05, 0.025)
     alpha_renyi: float = 2.0
     min_slice_energy: float = 0.05
+    floor_energy: float = 0.002**2
     alpha_shape_m: float = 0.15
     volume_ref_m3: float = 0.02
     kappa: float = 1.0
@@ -110,6 +120,8 @@ class RoiConfig:
             raise ValueError(f"voxel_m must be three finite sizes > 0, got {self.voxel_m}")
         if not self.alpha_renyi >= 0:
             raise ValueError(f"alpha_renyi must be >= 0, got {self.alpha_renyi}")
+        if not (math.isfinite(self.floor_energy) and self.floor_energy >= 0):
+            raise ValueError(f"floor_energy must be finite and >= 0, got {self.floor_energy}")
         if not 0 <= self.min_slice_energy < 1:
             raise ValueError(f"min_slice_energy must be in [0, 1), got {self.min_slice_energy}")
         if not self.alpha_shape_m > 0:
@@ -498,6 +510,7 @@ def slice_entropy_profiles(
     shape: tuple[int, ...],
     alpha: float,
     min_slice_energy: float,
+    floor_energy: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`entropy_profiles` from the occupied voxels alone (cost in voxels, not bounds).
 
@@ -512,7 +525,10 @@ def slice_entropy_profiles(
     alpha : float
         Renyi order, >= 0 (1 is Shannon, ``math.inf`` the min-entropy).
     min_slice_energy : float
-        Exclusion fraction, as in :func:`entropy_profiles`.
+        Exclusion fraction, as in :func:`entropy_profiles` (unused with a floor).
+    floor_energy : float
+        Energy added to every voxel of the grid (see :class:`RoiConfig`); the empty voxels of
+        a slice enter the sums in closed form, ``(n_slice - occupied) * (f / peak) ** alpha``.
 
     Returns
     -------
@@ -531,6 +547,8 @@ def slice_entropy_profiles(
     e = np.asarray(energy, dtype=np.float64).ravel()
     if np.any(e < 0):
         raise ValueError("energy must be non-negative")
+    if floor_energy > 0:
+        return _floored_profiles(c, e, shape, alpha, floor_energy)
     pos = e > 0
     c, e = c[pos], e[pos]
     out = []
@@ -557,6 +575,40 @@ def slice_entropy_profiles(
                 s = np.square(q) if alpha == 2 else q**alpha
                 h = (alpha * log_t - np.log(np.bincount(sl, weights=s, minlength=n))) / (alpha - 1)
         out.append(np.where(keep, h, np.nan))
+    return out[0], out[1], out[2]
+
+
+def _floored_profiles(
+    c: np.ndarray, e: np.ndarray, shape: tuple[int, ...], alpha: float, f: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Slice entropies of ``energy + f`` on every voxel; the empty voxels in closed form."""
+    out = []
+    n_voxels = int(np.prod(shape))
+    for axis in range(3):
+        n = int(shape[axis])
+        per_slice = n_voxels // max(n, 1)  # voxels in one slice
+        sl = c[:, axis]
+        k = np.bincount(sl, minlength=n).astype(np.float64)  # occupied voxels per slice
+        peak = np.full(n, f)
+        np.maximum.at(peak, sl, e + f)
+        q = (e + f) / peak[sl]
+        q0 = f / peak  # an empty voxel of each slice
+        rest = per_slice - k
+        t = np.bincount(sl, weights=q, minlength=n) + rest * q0
+        log_t = np.log(t)
+        if alpha == 1:
+            h = (
+                log_t
+                - (np.bincount(sl, weights=xlogy(q, q), minlength=n) + rest * xlogy(q0, q0)) / t
+            )
+        elif alpha == 0:
+            h = np.full(n, math.log(per_slice))
+        elif math.isinf(alpha):
+            h = log_t
+        else:
+            s = np.bincount(sl, weights=q**alpha, minlength=n) + rest * q0**alpha
+            h = (alpha * log_t - np.log(s)) / (alpha - 1)
+        out.append(h)
     return out[0], out[1], out[2]
 
 
@@ -853,7 +905,7 @@ def find_roi(
     energy = amp * amp
     cells, cell_energy, inverse = occupied_voxels(idx, shape, energy)
     profiles = slice_entropy_profiles(
-        cells, cell_energy, shape, cfg.alpha_renyi, cfg.min_slice_energy
+        cells, cell_energy, shape, cfg.alpha_renyi, cfg.min_slice_energy, cfg.floor_energy
     )
     t_x, t_y, t_z = (otsu_thresholds(p) for p in profiles)
     thresholds = (t_x, t_y, t_z)

@@ -1,0 +1,284 @@
+"""One analysis of a ScanCloud: RoI, object properties, signature and classification.
+
+:func:`analyse_cloud` is what the periodic RoI worker, the learning environment and the
+training data all run: :func:`scancloud.roi.find_roi` on the cloud, the object's depth, extent
+and orientation from the RoI's brightest points (:func:`object_properties`), the 3DmFV
+signature of the RoI (:func:`scancloud.fisher.signature`) with the scalar features the
+classifier reads (:func:`scalar_features`), and, given a classifier, its shape and material
+probabilities and ``r_sc``. This module needs no torch: the classifier is passed in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from scancloud.fisher import signature
+from scancloud.reflectors import SPREADING_REF_M
+from scancloud.roi import RoiConfig, RoiResult, find_roi
+
+FloatArray = npt.NDArray[np.float64]
+
+SCALAR_NAMES: tuple[str, ...] = (
+    "log10_gain_amp_p50",
+    "log10_gain_amp_p90",
+    "depth_top_m",
+    "extent_major_m",
+    "extent_minor_m",
+    "depth_spread_m",
+    "log10_points",
+)
+"""The scalar features joined to the signature, in order (:func:`scalar_features`)."""
+BRIGHT_SHARE = 0.5
+"""Points at least this share of the RoI's 95th-percentile amplitude make its bright core."""
+MIN_SIGNATURE_POINTS = 8
+"""Fewer RoI points than this: the signature is taken over the whole cloud."""
+
+
+@dataclass(frozen=True)
+class AnalysisConfig:
+    """Parameters of :func:`analyse_cloud`.
+
+    Attributes
+    ----------
+    roi : RoiConfig
+        RoI parameters.
+    m : int
+        Signature grid side.
+    max_points : int
+        Signature subsample (:func:`scancloud.fisher.signature`); the same in training and use.
+    attenuation_np_per_m : float
+        The medium's amplitude attenuation, Np/m, undone in the gain-corrected amplitude (0 when
+        the medium is not known).
+    """
+
+    roi: RoiConfig = field(default_factory=RoiConfig)
+    m: int = 8
+    max_points: int = 4096
+    attenuation_np_per_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class ObjectProperties:
+    """Geometry of the object in the RoI, from its bright core (metres and degrees).
+
+    Attributes
+    ----------
+    depth_m : float
+        Depth of the object's top: 5th percentile of the core's depths.
+    centre_m : tuple of 2 floats
+        Amplitude-weighted centre of the core, ``(x, y)``.
+    orientation_deg : float
+        Azimuth of the core's principal horizontal axis, degrees from +x in [0, 180).
+    extent_major_m, extent_minor_m : float
+        5-95 percentile extent of the core along and across that axis.
+    elongation : float
+        ``1 - minor / major`` variance ratio of the core (0 round, 1 a line).
+    n_core : int
+        Points in the core.
+    """
+
+    depth_m: float
+    centre_m: tuple[float, float]
+    orientation_deg: float
+    extent_major_m: float
+    extent_minor_m: float
+    elongation: float
+    n_core: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
+        return {
+            "depth_m": self.depth_m,
+            "centre_m": list(self.centre_m),
+            "orientation_deg": self.orientation_deg,
+            "size_m": self.extent_major_m,
+            "extent_minor_m": self.extent_minor_m,
+            "elongation": self.elongation,
+            "n_core": self.n_core,
+        }
+
+
+class ClassifierLike(Protocol):
+    """What :func:`analyse_cloud` needs of a classifier (``scancloud.classifier.Classifier``)."""
+
+    def predict(self, signature: np.ndarray, scalars: np.ndarray | None = None) -> Any: ...
+
+
+@dataclass(frozen=True, eq=False)
+class CloudAnalysis:
+    """The result of :func:`analyse_cloud`.
+
+    Attributes
+    ----------
+    roi : RoiResult
+        The region of interest.
+    properties : ObjectProperties or None
+        Geometry of the RoI's core; None for an empty RoI.
+    signature : numpy.ndarray
+        float32 (20, m, m, m).
+    scalars : numpy.ndarray
+        float32 (len(SCALAR_NAMES),).
+    prediction : object or None
+        The classifier's :class:`~scancloud.classifier.Prediction`; None without a classifier.
+    """
+
+    roi: RoiResult
+    properties: ObjectProperties | None
+    signature: np.ndarray
+    scalars: np.ndarray
+    prediction: Any = None
+
+    @property
+    def r_sc(self) -> float:
+        """Classification confidence, 0 without a prediction."""
+        return 0.0 if self.prediction is None else float(self.prediction.confidence)
+
+
+def gain_corrected(
+    amplitude: npt.ArrayLike, depth_m: npt.ArrayLike, attenuation_np_per_m: float
+) -> FloatArray:
+    """Amplitude with two-way spreading and loss undone: ``a (L / L_ref) exp(alpha L)``.
+
+    Parameters
+    ----------
+    amplitude : array_like of float
+        Normalised envelope (over the direct wave).
+    depth_m : array_like of float
+        Depth of each point, m; ``L = 2 depth`` is the zero-offset two-way path.
+    attenuation_np_per_m : float
+        Medium attenuation, Np/m.
+
+    Returns
+    -------
+    ndarray of float64
+        The reflection strength the forward engine put at that depth (``R`` times the
+        object's divergence and pattern), so levels compare across depths and media.
+    """
+    path = 2.0 * np.maximum(np.asarray(depth_m, np.float64), 1e-3)
+    return (
+        np.asarray(amplitude, np.float64)
+        * (path / SPREADING_REF_M)
+        * np.exp(attenuation_np_per_m * path)
+    )
+
+
+def bright_core(amplitude: FloatArray) -> npt.NDArray[np.bool_]:
+    """Points of at least :data:`BRIGHT_SHARE` of the 95th-percentile amplitude."""
+    if amplitude.size == 0:
+        return np.zeros(0, bool)
+    return amplitude >= BRIGHT_SHARE * np.percentile(amplitude, 95)
+
+
+def object_properties(
+    x: FloatArray, y: FloatArray, depth: FloatArray, amplitude: FloatArray
+) -> ObjectProperties | None:
+    """Depth, centre, orientation and extent of the object whose RoI points are given.
+
+    Parameters
+    ----------
+    x, y, depth, amplitude : ndarray of float64, shape (n,)
+        The RoI's points.
+
+    Returns
+    -------
+    ObjectProperties or None
+        None without points.
+
+    Notes
+    -----
+    The core (:func:`bright_core`) is the hyperbolas' apex region, where the antenna is over
+    the object: its shallowest depths are the object's top, and its horizontal spread follows
+    the object's plan (a pipe's core is a line along the pipe). The orientation is the
+    principal axis of the core's amplitude-weighted horizontal covariance.
+    """
+    if x.size == 0:
+        return None
+    core = bright_core(amplitude)
+    cx, cy, cd, w = x[core], y[core], depth[core], amplitude[core]
+    centre = (float(np.average(cx, weights=w)), float(np.average(cy, weights=w)))
+    xy = np.stack([cx - centre[0], cy - centre[1]])
+    cov = (xy * w) @ xy.T / w.sum()
+    evals, evecs = np.linalg.eigh(cov)
+    major = evecs[:, 1]
+    along, across = major @ xy, np.array([-major[1], major[0]]) @ xy
+    angle = math.degrees(math.atan2(major[1], major[0])) % 180.0
+    spread = lambda v: float(np.percentile(v, 95) - np.percentile(v, 5))  # noqa: E731
+    return ObjectProperties(
+        depth_m=float(np.percentile(cd, 5)),
+        centre_m=centre,
+        orientation_deg=angle,
+        extent_major_m=spread(along),
+        extent_minor_m=spread(across),
+        elongation=float(1.0 - evals[0] / evals[1]) if evals[1] > 0 else 0.0,
+        n_core=int(core.sum()),
+    )
+
+
+def scalar_features(
+    depth: FloatArray,
+    amplitude: FloatArray,
+    properties: ObjectProperties | None,
+    attenuation_np_per_m: float,
+) -> np.ndarray:
+    """The scalar features of :data:`SCALAR_NAMES` for the signature's points.
+
+    Gain-corrected amplitude levels (:func:`gain_corrected`) carry the material's contrast;
+    depth, extents and the points' count carry size and coverage. Float32 (7,); zeros for an
+    empty set.
+    """
+    out = np.zeros(len(SCALAR_NAMES), np.float32)
+    if depth.size == 0:
+        return out
+    level = np.log10(np.maximum(gain_corrected(amplitude, depth, attenuation_np_per_m), 1e-9))
+    out[0], out[1] = np.percentile(level, 50), np.percentile(level, 90)
+    if properties is not None:
+        out[2] = properties.depth_m
+        out[3], out[4] = properties.extent_major_m, properties.extent_minor_m
+    out[5] = float(np.percentile(depth, 95) - np.percentile(depth, 5))
+    out[6] = math.log10(depth.size)
+    return out
+
+
+def analyse_cloud(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    depth: npt.ArrayLike,
+    amplitude: npt.ArrayLike,
+    config: AnalysisConfig | None = None,
+    classifier: ClassifierLike | None = None,
+) -> CloudAnalysis:
+    """RoI, properties, signature and (with a classifier) classification of one cloud.
+
+    Parameters
+    ----------
+    x, y, depth, amplitude : array_like of float, shape (n,)
+        The ScanCloud's points (m, m, m, normalised envelope).
+    config : AnalysisConfig, optional
+        Parameters (defaults when None).
+    classifier : ClassifierLike, optional
+        A trained classifier whose grid side is ``config.m``.
+
+    Returns
+    -------
+    CloudAnalysis
+        The signature covers the RoI's points, or the whole cloud when the RoI holds fewer
+        than :data:`MIN_SIGNATURE_POINTS` (a cloud without points gives a zero signature).
+    """
+    cfg = config or AnalysisConfig()
+    x, y, d, a = (np.asarray(v, np.float64) for v in (x, y, depth, amplitude))
+    roi = find_roi(x, y, d, a, cfg.roi)
+    keep = roi.point_mask if roi.n_roi_points >= MIN_SIGNATURE_POINTS else np.ones(x.size, bool)
+    sx, sy, sd, sa = x[keep], y[keep], d[keep], a[keep]
+    props = object_properties(sx, sy, sd, sa)
+    if sx.size:
+        sig = signature(sx, sy, sd, cfg.m, max_points=cfg.max_points)
+    else:
+        sig = np.zeros((20, cfg.m, cfg.m, cfg.m), np.float32)
+    scalars = scalar_features(sd, sa, props, cfg.attenuation_np_per_m)
+    prediction = None if classifier is None else classifier.predict(sig, scalars)
+    return CloudAnalysis(roi, props, sig, scalars, prediction)

@@ -1,0 +1,258 @@
+"""The shape and material classifier: a 3-D CNN over the ScanCloud signature (torch).
+
+In the spirit of 3DmFV-Net (Ben-Shabat et al., 2018): inception blocks of parallel
+``1^3 / 3^3 / 5^3`` convolutions over the ``(C, m, m, m)`` signature grid, max pooling, and
+fully connected heads. Two heads share the trunk: the shape class (:data:`SHAPES`) and the
+object's material (:data:`MATERIALS`, trained only on clouds that hold an object). A few
+scalar features (the RoI's depth and extent, the medium's loss) join the trunk before the
+heads. Checkpoints are single files holding the configuration, the class lists, the weights
+and a format version (:func:`save_checkpoint`, :func:`load_checkpoint`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from scancloud.scene import ObjectMaterial, ShapeClass
+
+CHECKPOINT_FORMAT = 1
+SHAPES: tuple[ShapeClass, ...] = (
+    ShapeClass.NONE,
+    ShapeClass.SPHERE,
+    ShapeClass.PIPE,
+    ShapeClass.T,
+    ShapeClass.L,
+    ShapeClass.X,
+    ShapeClass.BOX,
+)
+"""Shape classes in the order of the shape head's outputs."""
+MATERIALS: tuple[ObjectMaterial, ...] = (
+    ObjectMaterial.PEC,
+    ObjectMaterial.PVC,
+    ObjectMaterial.WATER,
+    ObjectMaterial.CONCRETE,
+    ObjectMaterial.AIR,
+)
+"""Materials in the order of the material head's outputs."""
+
+
+@dataclass(frozen=True)
+class ClassifierConfig:
+    """Architecture of :class:`SignatureNet`.
+
+    Attributes
+    ----------
+    m : int
+        Signature grid side (3 to 11).
+    in_channels : int
+        Feature channels of the signature (20 for the 3DmFV, more with amplitude channels).
+    n_scalars : int
+        Scalar features joined before the heads.
+    width : int
+        Channels of each inception branch in the first blocks (doubled after pooling).
+    hidden : int
+        Units of the fully connected layer.
+    dropout : float
+        Dropout before the heads (training only).
+    """
+
+    m: int = 8
+    in_channels: int = 20
+    n_scalars: int = 0
+    width: int = 24
+    hidden: int = 128
+    dropout: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not 3 <= self.m <= 11:
+            raise ValueError(f"m must be in 3..11, got {self.m}")
+        if self.in_channels < 1 or self.width < 1 or self.hidden < 1 or self.n_scalars < 0:
+            raise ValueError(f"channels, width and hidden must be positive, got {self}")
+
+
+class Inception3d(nn.Module):
+    """Parallel ``1^3``, ``3^3`` and ``5^3`` convolutions (same padding), concatenated."""
+
+    def __init__(self, c_in: int, c_branch: int) -> None:
+        super().__init__()
+        self.branches = nn.ModuleList(
+            nn.Conv3d(c_in, c_branch, k, padding=k // 2, bias=False) for k in (1, 3, 5)
+        )
+        self.norm = nn.BatchNorm3d(3 * c_branch)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.relu(self.norm(torch.cat([b(x) for b in self.branches], dim=1)))
+
+
+class SignatureNet(nn.Module):
+    """3-D CNN from a ``(C, m, m, m)`` signature (+ scalars) to shape and material logits."""
+
+    def __init__(self, config: ClassifierConfig) -> None:
+        super().__init__()
+        self.config = config
+        w = config.width
+        layers: list[nn.Module] = [Inception3d(config.in_channels, w), Inception3d(3 * w, w)]
+        side, c = config.m, 3 * w
+        if side >= 4:
+            layers.append(nn.MaxPool3d(2))
+            side //= 2
+        layers.append(Inception3d(c, 2 * w))
+        c = 6 * w
+        self.trunk = nn.Sequential(*layers, nn.AdaptiveMaxPool3d(2 if side >= 2 else 1))
+        flat = c * (8 if side >= 2 else 1) + config.n_scalars
+        self.fc = nn.Sequential(
+            nn.Linear(flat, config.hidden), nn.ReLU(), nn.Dropout(config.dropout)
+        )
+        self.shape_head = nn.Linear(config.hidden, len(SHAPES))
+        self.material_head = nn.Linear(config.hidden, len(MATERIALS))
+
+    def forward(
+        self, signature: torch.Tensor, scalars: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Shape and material logits, each (batch, classes)."""
+        h = self.trunk(signature).flatten(1)
+        if self.config.n_scalars:
+            if scalars is None:
+                raise ValueError(f"this network needs {self.config.n_scalars} scalar features")
+            h = torch.cat([h, scalars], dim=1)
+        h = self.fc(h)
+        return self.shape_head(h), self.material_head(h)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """One cloud's classification.
+
+    Attributes
+    ----------
+    shape_probs : dict of str to float
+        Probability of each shape class (sums to 1).
+    material_probs : dict of str to float
+        Probability of each material given an object (sums to 1).
+    label : str
+        The most probable shape class.
+    material : str or None
+        The most probable material; None when the label is ``none``.
+    entropy : float
+        Shannon entropy ``H(P)`` of the shape probabilities, nats.
+    confidence : float
+        ``r_sc = 1 - H(P) / log N`` (``N`` shape classes).
+    """
+
+    shape_probs: dict[str, float]
+    material_probs: dict[str, float]
+    label: str
+    material: str | None
+    entropy: float
+    confidence: float
+
+
+def shape_confidence(probs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Entropy ``H(P)`` (nats) and ``r_sc = 1 - H / log N`` of probabilities along the last axis.
+
+    Parameters
+    ----------
+    probs : numpy.ndarray
+        (..., N) non-negative, summing to 1 along the last axis.
+
+    Returns
+    -------
+    entropy, r_sc : numpy.ndarray
+        Shape ``probs.shape[:-1]``; ``r_sc`` is 1 for a certain answer and 0 for uniform.
+    """
+    p = np.asarray(probs, dtype=np.float64)
+    n = p.shape[-1]
+    logp = np.log(np.where(p > 0, p, 1.0))
+    h = -np.sum(p * logp, axis=-1)
+    return h, 1.0 - h / np.log(n)
+
+
+class Classifier:
+    """A trained :class:`SignatureNet` in evaluation mode, for one cloud or a batch."""
+
+    def __init__(self, net: SignatureNet, device: str | torch.device = "cpu") -> None:
+        self.net = net.to(device).eval()
+        self.device = torch.device(device)
+
+    @property
+    def config(self) -> ClassifierConfig:
+        return self.net.config
+
+    @torch.inference_mode()
+    def probabilities(
+        self, signatures: np.ndarray, scalars: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Shape and material probabilities, (batch, len(SHAPES)) and (batch, len(MATERIALS))."""
+        x = torch.as_tensor(np.asarray(signatures, np.float32), device=self.device)
+        s = None if scalars is None else torch.as_tensor(np.asarray(scalars, np.float32))
+        shape_logits, material_logits = self.net(x, None if s is None else s.to(self.device))
+        return (
+            torch.softmax(shape_logits, 1).cpu().numpy().astype(np.float64),
+            torch.softmax(material_logits, 1).cpu().numpy().astype(np.float64),
+        )
+
+    def predict(self, signature: np.ndarray, scalars: np.ndarray | None = None) -> Prediction:
+        """Classify one signature ``(C, m, m, m)`` (with its scalar features)."""
+        ps, pm = self.probabilities(signature[None], None if scalars is None else scalars[None])
+        ps, pm = ps[0], pm[0]
+        h, r_sc = shape_confidence(ps)
+        label = SHAPES[int(ps.argmax())]
+        return Prediction(
+            shape_probs={str(c): float(p) for c, p in zip(SHAPES, ps, strict=True)},
+            material_probs={m.value: float(p) for m, p in zip(MATERIALS, pm, strict=True)},
+            label=str(label),
+            material=None if label is ShapeClass.NONE else MATERIALS[int(pm.argmax())].value,
+            entropy=float(h),
+            confidence=float(r_sc),
+        )
+
+
+def save_checkpoint(path: Path, net: SignatureNet, extra: dict[str, Any] | None = None) -> None:
+    """Write the network, its configuration and class lists to one file (atomic rename)."""
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "kind": "scancloud.classifier",
+        "config": dataclasses.asdict(net.config),
+        "shapes": [str(s) for s in SHAPES],
+        "materials": [m.value for m in MATERIALS],
+        "state_dict": net.state_dict(),
+        "extra": extra or {},
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(payload, tmp)
+    tmp.replace(path)
+
+
+def load_checkpoint(path: Path, device: str | torch.device = "cpu") -> tuple[Classifier, dict]:
+    """Read a checkpoint of :func:`save_checkpoint`; returns the classifier and its ``extra``.
+
+    Raises
+    ------
+    ValueError
+        When the file is not a classifier checkpoint of this format or its classes differ.
+    """
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many kinds on a foreign file
+        raise ValueError(f"{path} is not a readable classifier checkpoint: {exc}") from exc
+    if not isinstance(payload, dict) or payload.get("kind") != "scancloud.classifier":
+        raise ValueError(f"{path} is not a scancloud classifier checkpoint")
+    if payload.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(
+            f"{path} has checkpoint format {payload.get('format')}, expected {CHECKPOINT_FORMAT}"
+        )
+    if payload["shapes"] != [str(s) for s in SHAPES] or payload["materials"] != [
+        m.value for m in MATERIALS
+    ]:
+        raise ValueError(f"{path} was trained on other classes than this version's")
+    net = SignatureNet(ClassifierConfig(**payload["config"]))
+    net.load_state_dict(payload["state_dict"])
+    return Classifier(net, device), dict(payload["extra"])
