@@ -54,12 +54,20 @@ class AnalysisConfig:
     attenuation_np_per_m : float
         The medium's amplitude attenuation, Np/m, undone in the gain-corrected amplitude (0 when
         the medium is not known).
+    signature_scope : {"roi", "cloud"}
+        Points the signature and properties describe: the RoI's (the paper) or the whole
+        cloud's (a cloud around one object, where the RoI keeps only the object's core).
     """
 
     roi: RoiConfig = field(default_factory=RoiConfig)
     m: int = 8
     max_points: int = 4096
     attenuation_np_per_m: float = 0.0
+    signature_scope: str = "roi"
+
+    def __post_init__(self) -> None:
+        if self.signature_scope not in ("roi", "cloud"):
+            raise ValueError(f"signature_scope must be roi or cloud, got {self.signature_scope}")
 
 
 @dataclass(frozen=True)
@@ -200,6 +208,8 @@ def object_properties(
         return None
     core = bright_core(amplitude)
     cx, cy, cd, w = x[core], y[core], depth[core], amplitude[core]
+    if not w.sum() > 0:
+        w = np.ones_like(w)
     centre = (float(np.average(cx, weights=w)), float(np.average(cy, weights=w)))
     xy = np.stack([cx - centre[0], cy - centre[1]])
     cov = (xy * w) @ xy.T / w.sum()
@@ -272,7 +282,8 @@ def analyse_cloud(
     cfg = config or AnalysisConfig()
     x, y, d, a = (np.asarray(v, np.float64) for v in (x, y, depth, amplitude))
     roi = find_roi(x, y, d, a, cfg.roi)
-    keep = roi.point_mask if roi.n_roi_points >= MIN_SIGNATURE_POINTS else np.ones(x.size, bool)
+    use_roi = cfg.signature_scope == "roi" and roi.n_roi_points >= MIN_SIGNATURE_POINTS
+    keep = roi.point_mask if use_roi else np.ones(x.size, bool)
     sx, sy, sd, sa = x[keep], y[keep], d[keep], a[keep]
     props = object_properties(sx, sy, sd, sa)
     if sx.size:

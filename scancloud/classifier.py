@@ -20,27 +20,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from scancloud.scene import ObjectMaterial, ShapeClass
+from scancloud.labels import MATERIALS, SHAPES
+from scancloud.scene import ShapeClass
 
-CHECKPOINT_FORMAT = 1
-SHAPES: tuple[ShapeClass, ...] = (
-    ShapeClass.NONE,
-    ShapeClass.SPHERE,
-    ShapeClass.PIPE,
-    ShapeClass.T,
-    ShapeClass.L,
-    ShapeClass.X,
-    ShapeClass.BOX,
-)
-"""Shape classes in the order of the shape head's outputs."""
-MATERIALS: tuple[ObjectMaterial, ...] = (
-    ObjectMaterial.PEC,
-    ObjectMaterial.PVC,
-    ObjectMaterial.WATER,
-    ObjectMaterial.CONCRETE,
-    ObjectMaterial.AIR,
-)
-"""Materials in the order of the material head's outputs."""
+CHECKPOINT_FORMAT = 2
+
+__all__ = ["MATERIALS", "SHAPES"]
 
 
 @dataclass(frozen=True)
@@ -112,6 +97,9 @@ class SignatureNet(nn.Module):
         )
         self.shape_head = nn.Linear(config.hidden, len(SHAPES))
         self.material_head = nn.Linear(config.hidden, len(MATERIALS))
+        # standardisation of the scalar features, set from the training data (saved with it)
+        self.register_buffer("scalar_mean", torch.zeros(config.n_scalars))
+        self.register_buffer("scalar_std", torch.ones(config.n_scalars))
 
     def forward(
         self, signature: torch.Tensor, scalars: torch.Tensor | None = None
@@ -121,7 +109,7 @@ class SignatureNet(nn.Module):
         if self.config.n_scalars:
             if scalars is None:
                 raise ValueError(f"this network needs {self.config.n_scalars} scalar features")
-            h = torch.cat([h, scalars], dim=1)
+            h = torch.cat([h, (scalars - self.scalar_mean) / self.scalar_std], dim=1)
         h = self.fc(h)
         return self.shape_head(h), self.material_head(h)
 
@@ -254,5 +242,8 @@ def load_checkpoint(path: Path, device: str | torch.device = "cpu") -> tuple[Cla
     ]:
         raise ValueError(f"{path} was trained on other classes than this version's")
     net = SignatureNet(ClassifierConfig(**payload["config"]))
-    net.load_state_dict(payload["state_dict"])
+    try:
+        net.load_state_dict(payload["state_dict"])
+    except RuntimeError as exc:
+        raise ValueError(f"{path} does not match this network's layers: {exc}") from exc
     return Classifier(net, device), dict(payload["extra"])

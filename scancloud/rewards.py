@@ -78,6 +78,8 @@ def combine_rewards(
     roi = np.asarray(r_roi, dtype=np.float64)
     if not amp.shape == done.shape == sc.shape == roi.shape or amp.ndim != 1:
         raise ValueError("r_amp, analysed, r_sc and r_roi must be 1-D of one length")
+    if amp.size == 0:
+        return np.zeros(0), float(carried)
     # C on each step: r_sc of the latest analysed step strictly before it (or ``carried``)
     last = np.maximum.accumulate(np.where(done, np.arange(amp.size), -1))
     before = np.concatenate([[-1], last[:-1]])

@@ -22,10 +22,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from scancloud.analysis import AnalysisConfig, analyse_cloud
-from scancloud.classifier import MATERIALS, SHAPES
+from scancloud.analysis import MIN_SIGNATURE_POINTS, AnalysisConfig, analyse_cloud
 from scancloud.clouds import ScanCloud, partial_path, survey_cloud
 from scancloud.fisher import signature
+from scancloud.labels import MATERIALS, SHAPES
 from scancloud.medium import DEFAULT_MEDIA
 from scancloud.scene import Box, BuriedObject, Pipe, Scene, ShapeClass, Sphere
 from scancloud.shapes import SceneDistribution, random_scene
@@ -196,7 +196,8 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
     cloud = survey_cloud(scene, path, rng)
     acfg = replace(cfg.analysis, attenuation_np_per_m=scene.medium.attenuation_np_per_m)
     an = analyse_cloud(cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, acfg)
-    roi_keep = an.roi.point_mask if an.roi.n_roi_points >= 8 else np.ones(len(cloud), bool)
+    use_roi = acfg.signature_scope == "roi" and an.roi.n_roi_points >= MIN_SIGNATURE_POINTS
+    roi_keep = an.roi.point_mask if use_roi else np.ones(len(cloud), bool)
     sigs = {}
     for m in cfg.ms:
         if m == acfg.m:

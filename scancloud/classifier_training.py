@@ -1,0 +1,226 @@
+"""Training and evaluation of the shape/material classifier on a labelled data set (torch).
+
+The data set is :class:`scancloud.shape_data.Dataset`. An object that left fewer than
+:data:`scancloud.shape_data.MIN_DETECTED_POINTS` echo points is invisible in its cloud, so it
+is trained as ``none`` (what the cloud shows) and its material is not trained; accuracy is
+reported on the detected objects and the no-object clouds, and the detection rate apart.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch import nn
+
+from scancloud.classifier import MATERIALS, SHAPES, Classifier, ClassifierConfig, SignatureNet
+from scancloud.scene import ShapeClass
+from scancloud.shape_data import Dataset
+
+NONE_INDEX = SHAPES.index(ShapeClass.NONE)
+PIPE_INDEX = SHAPES.index(ShapeClass.PIPE)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation of :func:`train_classifier`."""
+
+    epochs: int = 40
+    batch_size: int = 64
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    material_weight: float = 1.0
+    test_share: float = 0.2
+    seed: int = 0
+    net: ClassifierConfig = field(default_factory=ClassifierConfig)
+
+
+@dataclass
+class History:
+    """Loss and held-out accuracy per epoch."""
+
+    loss: list[float] = field(default_factory=list)
+    test_accuracy: list[float] = field(default_factory=list)
+
+
+def trained_labels(data: Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """Shape and material targets: undetected objects become ``none`` without material."""
+    shape = np.where(data.detected, data.shape, NONE_INDEX)
+    material = np.where(data.detected & (data.shape != NONE_INDEX), data.material, -1)
+    return shape, material
+
+
+def split(data: Dataset, test_share: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Train and test indices, stratified by (medium, shape), disjoint scenes."""
+    rng = np.random.default_rng(seed)
+    train, test = [], []
+    cells = data.medium * len(SHAPES) + data.shape
+    for c in np.unique(cells):
+        idx = rng.permutation(np.flatnonzero(cells == c))
+        k = max(1, round(test_share * idx.size)) if idx.size > 1 else 0
+        test.extend(idx[:k])
+        train.extend(idx[k:])
+    return np.sort(np.array(train, np.int64)), np.sort(np.array(test, np.int64))
+
+
+def device() -> torch.device:
+    """CUDA when available, else the CPU."""
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def train_classifier(
+    data: Dataset,
+    m: int,
+    cfg: TrainConfig | None = None,
+    progress: Callable[[int, float, float], None] | None = None,
+) -> tuple[Classifier, History, np.ndarray]:
+    """Train a :class:`SignatureNet` on the ``m`` signatures of ``data``.
+
+    Parameters
+    ----------
+    data : Dataset
+        Labelled samples with signatures for ``m``.
+    m : int
+        Grid side.
+    cfg : TrainConfig, optional
+        Optimisation (defaults when None).
+    progress : callable, optional
+        ``progress(epoch, loss, test_accuracy)`` after each epoch.
+
+    Returns
+    -------
+    classifier, history, test_indices
+        The trained classifier (evaluation mode), its history and the held-out indices.
+    """
+    cfg = cfg or TrainConfig()
+    torch.manual_seed(cfg.seed)
+    dev = device()
+    train_idx, test_idx = split(data, cfg.test_share, cfg.seed)
+    shape, material = trained_labels(data)
+    x = torch.as_tensor(data.signatures[m], dtype=torch.float32)
+    s = torch.as_tensor(data.scalars, dtype=torch.float32)
+    ys, ym = torch.as_tensor(shape), torch.as_tensor(material)
+    net_cfg = ClassifierConfig(
+        **{**cfg.net.__dict__, "m": m, "in_channels": x.shape[1], "n_scalars": s.shape[1]}
+    )
+    net = SignatureNet(net_cfg)
+    mean = s[train_idx].mean(0)
+    std = s[train_idx].std(0).clamp_min(1e-3)
+    net.scalar_mean.copy_(mean)
+    net.scalar_std.copy_(std)
+    net.to(dev)
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    steps = cfg.epochs * math.ceil(train_idx.size / cfg.batch_size)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=max(steps, 1))
+    ce_shape = nn.CrossEntropyLoss()
+    ce_material = nn.CrossEntropyLoss(ignore_index=-1)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    history = History()
+    for epoch in range(cfg.epochs):
+        net.train()
+        order = torch.as_tensor(train_idx)[torch.randperm(train_idx.size, generator=gen)]
+        total, count = 0.0, 0
+        for lo in range(0, order.numel(), cfg.batch_size):
+            b = order[lo : lo + cfg.batch_size]
+            if b.numel() < 2:
+                continue
+            shape_logits, material_logits = net(x[b].to(dev), s[b].to(dev))
+            loss = ce_shape(shape_logits, ys[b].to(dev))
+            tm = ym[b].to(dev)
+            if (tm >= 0).any():
+                loss = loss + cfg.material_weight * ce_material(material_logits, tm)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sched.step()
+            total += float(loss.detach()) * b.numel()
+            count += b.numel()
+        clf = Classifier(net, dev)
+        acc = float("nan")
+        if test_idx.size:
+            ps, _ = clf.probabilities(data.signatures[m][test_idx], data.scalars[test_idx])
+            acc = float((ps.argmax(1) == shape[test_idx]).mean())
+        history.loss.append(total / max(count, 1))
+        history.test_accuracy.append(acc)
+        if progress:
+            progress(epoch + 1, history.loss[-1], acc)
+    return Classifier(net, dev), history, test_idx
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Held-out figures of a classifier and of the geometric estimates."""
+
+    accuracy_full_by_medium: dict[str, float]
+    accuracy_partial: float
+    accuracy_full: float
+    detection_by_medium: dict[str, float]
+    material_accuracy: float
+    material_by_medium: dict[str, float]
+    confusion: list[list[int]]
+    depth_rel_err_median: float
+    pipe_azimuth_err_median_deg: float
+    roi_by_medium: dict[str, dict[str, float]]
+    n_test: int
+
+
+def _rate(mask: np.ndarray, ok: np.ndarray) -> float:
+    return float(ok[mask].mean()) if mask.any() else float("nan")
+
+
+def evaluate(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> Evaluation:
+    """Accuracy, confusion, material, depth, orientation and RoI figures on ``idx``."""
+    shape, material = trained_labels(data)
+    ps, pm = clf.probabilities(data.signatures[m][idx], data.scalars[idx])
+    pred, pred_m = ps.argmax(1), pm.argmax(1)
+    true = shape[idx]
+    # accuracy counts detected objects and no-object clouds (undetected ones: detection rate)
+    scored = data.detected[idx]
+    ok = pred == true
+    full = scored & ~data.partial[idx]
+    med = data.medium[idx]
+    conf = np.zeros((len(SHAPES), len(SHAPES)), int)
+    np.add.at(conf, (true[full], pred[full]), 1)
+    has_obj = (data.shape[idx] != NONE_INDEX) & data.detected[idx]
+    m_ok = pred_m == material[idx]
+    depth_ok = has_obj & np.isfinite(data.depth_est[idx])
+    rel = np.abs(data.depth_est[idx] - data.depth_true[idx]) / data.depth_true[idx]
+    pipe = has_obj & (data.shape[idx] == PIPE_INDEX) & np.isfinite(data.azimuth_est[idx])
+    az = np.abs((data.azimuth_est[idx] - data.azimuth_true[idx] + 90.0) % 180.0 - 90.0)
+    roi = {}
+    for k, name in enumerate(data.media):
+        sel = (med == k) & has_obj & ~data.partial[idx]
+        roi[name] = {
+            "recall": float(np.nanmedian(data.roi_recall[idx][sel])) if sel.any() else math.nan,
+            "precision": float(np.nanmedian(data.roi_precision[idx][sel]))
+            if sel.any()
+            else math.nan,
+            "core_recall": float(np.nanmedian(data.roi_core_recall[idx][sel]))
+            if sel.any()
+            else math.nan,
+            "energy_recall": float(np.nanmedian(data.roi_energy_recall[idx][sel]))
+            if sel.any()
+            else math.nan,
+        }
+    objects = data.shape[idx] != NONE_INDEX
+    return Evaluation(
+        accuracy_full_by_medium={n: _rate(full & (med == k), ok) for k, n in enumerate(data.media)},
+        accuracy_partial=_rate(scored & data.partial[idx], ok),
+        accuracy_full=_rate(full, ok),
+        detection_by_medium={
+            n: _rate(objects & (med == k), data.detected[idx]) for k, n in enumerate(data.media)
+        },
+        material_accuracy=_rate(has_obj, m_ok),
+        material_by_medium={n: _rate(has_obj & (med == k), m_ok) for k, n in enumerate(data.media)},
+        confusion=conf.tolist(),
+        depth_rel_err_median=float(np.median(rel[depth_ok])) if depth_ok.any() else math.nan,
+        pipe_azimuth_err_median_deg=float(np.median(az[pipe])) if pipe.any() else math.nan,
+        roi_by_medium=roi,
+        n_test=int(idx.size),
+    )
+
+
+MATERIAL_NAMES = tuple(m.value for m in MATERIALS)

@@ -1,0 +1,286 @@
+"""Tests of scancloud.analysis: gain correction, bright core, object geometry, the analysis."""
+
+import math
+
+import numpy as np
+import pytest
+
+from scancloud.analysis import (
+    BRIGHT_SHARE,
+    MIN_SIGNATURE_POINTS,
+    SCALAR_NAMES,
+    AnalysisConfig,
+    ObjectProperties,
+    analyse_cloud,
+    bright_core,
+    gain_corrected,
+    object_properties,
+    scalar_features,
+)
+from scancloud.fisher import signature
+from scancloud.reflectors import SPREADING_REF_M
+
+
+def test_gain_corrected_exact_formula() -> None:
+    a = np.array([0.01, 0.02, 0.5])
+    d = np.array([0.5, 1.0, 0.25])
+    alpha = 0.3
+    got = gain_corrected(a, d, alpha)
+    expected = a * (2 * d / SPREADING_REF_M) * np.exp(alpha * 2 * d)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, expected, rtol=1e-14)
+    # lossless: spreading only
+    np.testing.assert_allclose(gain_corrected(a, d, 0.0), a * 2 * d / SPREADING_REF_M, rtol=1e-14)
+    # at half the reference path with no loss the amplitude is unchanged
+    assert gain_corrected(0.7, SPREADING_REF_M / 2, 0.0) == pytest.approx(0.7, rel=1e-14)
+
+
+def test_gain_corrected_scalar_and_list_inputs() -> None:
+    got = gain_corrected([1.0, 2.0], [0.103, 0.103], 0.0)
+    np.testing.assert_allclose(got, [1.0, 2.0], rtol=1e-12)
+
+
+def test_bright_core_hand_examples() -> None:
+    # 95th percentile of 1..10 is 9.55 (linear): the core is a >= 4.775
+    a = np.arange(1.0, 11.0)
+    assert BRIGHT_SHARE == 0.5
+    np.testing.assert_array_equal(bright_core(a), a >= 5.0)
+    # percentile of [1, 2, 3, 4, 10] is 8.8: only the 10 is in the core
+    np.testing.assert_array_equal(
+        bright_core(np.array([1.0, 2.0, 3.0, 4.0, 10.0])), [False, False, False, False, True]
+    )
+    # equal amplitudes: all in the core
+    assert bright_core(np.full(4, 0.3)).all()
+    empty = bright_core(np.empty(0))
+    assert empty.shape == (0,)
+    assert empty.dtype == bool
+
+
+def line_cloud(azimuth_deg: float, length: float = 1.0, n: int = 201, seed: int = 0) -> tuple:
+    """Bright points along a line through (1, 2) plus dim shallow points off it."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(-length / 2, length / 2, n)
+    u = np.array([math.cos(math.radians(azimuth_deg)), math.sin(math.radians(azimuth_deg))])
+    jitter = rng.normal(0.0, 0.003, n)
+    x = 1.0 + t * u[0] - jitter * u[1]
+    y = 2.0 + t * u[1] + jitter * u[0]
+    depth = rng.uniform(0.6, 0.7, n)
+    amp = rng.uniform(0.6, 1.0, n)
+    # dim, shallower points away from the line: not in the core
+    k = 30
+    x = np.concatenate([x, rng.uniform(0, 2, k)])
+    y = np.concatenate([y, rng.uniform(1, 3, k)])
+    depth = np.concatenate([depth, rng.uniform(0.05, 0.2, k)])
+    amp = np.concatenate([amp, rng.uniform(0.01, 0.1, k)])
+    return x, y, depth, amp, n
+
+
+@pytest.mark.parametrize("azimuth", [30.0, 75.0, 120.0, 150.0])
+def test_object_properties_line(azimuth: float) -> None:
+    x, y, depth, amp, n = line_cloud(azimuth)
+    props = object_properties(x, y, depth, amp)
+    assert isinstance(props, ObjectProperties)
+    assert props.n_core == n
+    assert 0.0 <= props.orientation_deg < 180.0
+    diff = (props.orientation_deg - azimuth + 90.0) % 180.0 - 90.0
+    assert abs(diff) < 1.0
+    assert props.depth_m == pytest.approx(float(np.percentile(depth[:n], 5)), abs=1e-12)
+    assert props.depth_m > 0.6  # the dim shallow points are not the object's top
+    assert props.extent_major_m == pytest.approx(0.9, abs=0.02)  # 5-95 % of a 1 m line
+    assert props.extent_minor_m < 0.02
+    assert props.elongation > 0.99
+    assert props.centre_m[0] == pytest.approx(1.0, abs=0.02)
+    assert props.centre_m[1] == pytest.approx(2.0, abs=0.02)
+
+
+def test_object_properties_line_length_scales_extent() -> None:
+    x, y, depth, amp, _ = line_cloud(30.0, length=2.0)
+    props = object_properties(x, y, depth, amp)
+    assert props is not None
+    assert props.extent_major_m == pytest.approx(1.8, abs=0.03)
+
+
+def test_object_properties_round_blob() -> None:
+    # rings of equally spaced points: an isotropic covariance
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    radii = np.array([0.05, 0.1, 0.15, 0.2])
+    r, a = np.meshgrid(radii, angles)
+    x = 0.5 + (r * np.cos(a)).ravel()
+    y = -0.3 + (r * np.sin(a)).ravel()
+    depth = np.full(x.size, 0.4)
+    amp = np.ones(x.size)
+    props = object_properties(x, y, depth, amp)
+    assert props is not None
+    assert props.elongation == pytest.approx(0.0, abs=1e-6)
+    assert props.extent_major_m == pytest.approx(props.extent_minor_m, rel=0.05)
+    assert props.centre_m == pytest.approx((0.5, -0.3), abs=1e-12)
+    assert props.depth_m == pytest.approx(0.4)
+
+
+def test_object_properties_gaussian_blob() -> None:
+    rng = np.random.default_rng(5)
+    x, y = rng.normal(0, 0.1, (2, 4000))
+    props = object_properties(x, y, rng.uniform(0.5, 1.0, 4000), np.ones(4000))
+    assert props is not None
+    assert props.elongation < 0.1
+
+
+def test_object_properties_single_point_and_empty() -> None:
+    e = np.empty(0)
+    assert object_properties(e, e, e, e) is None
+    one = np.array([1.0])
+    props = object_properties(one, one * 2, one * 0.5, one)
+    assert props is not None
+    assert props.n_core == 1
+    assert props.elongation == 0.0
+    assert props.extent_major_m == props.extent_minor_m == 0.0
+    assert props.depth_m == pytest.approx(0.5)
+
+
+def test_object_properties_to_dict() -> None:
+    x, y, depth, amp, _ = line_cloud(30.0)
+    props = object_properties(x, y, depth, amp)
+    assert props is not None
+    d = props.to_dict()
+    assert d["size_m"] == props.extent_major_m
+    assert d["centre_m"] == list(props.centre_m)
+    assert set(d) == {
+        "depth_m",
+        "centre_m",
+        "orientation_deg",
+        "size_m",
+        "extent_minor_m",
+        "elongation",
+        "n_core",
+    }
+
+
+def test_scalar_features_empty_is_zeros() -> None:
+    e = np.empty(0)
+    out = scalar_features(e, e, None, 0.5)
+    assert out.shape == (len(SCALAR_NAMES),) == (7,)
+    assert out.dtype == np.float32
+    assert not out.any()
+
+
+def test_scalar_features_values() -> None:
+    rng = np.random.default_rng(1)
+    depth = rng.uniform(0.3, 0.9, 100)
+    amp = rng.uniform(0.005, 0.05, 100)
+    props = ObjectProperties(0.35, (0.0, 0.0), 10.0, 0.8, 0.1, 0.9, 40)
+    alpha = 1.5
+    out = scalar_features(depth, amp, props, alpha)
+    level = np.log10(gain_corrected(amp, depth, alpha))
+    expected = [
+        np.percentile(level, 50),
+        np.percentile(level, 90),
+        0.35,
+        0.8,
+        0.1,
+        np.percentile(depth, 95) - np.percentile(depth, 5),
+        2.0,
+    ]
+    assert out.shape == (len(SCALAR_NAMES),)
+    assert out.dtype == np.float32
+    np.testing.assert_allclose(out, expected, rtol=1e-6)
+    # without properties the geometry entries stay 0
+    bare = scalar_features(depth, amp, None, alpha)
+    np.testing.assert_array_equal(bare[2:5], 0.0)
+    np.testing.assert_array_equal(bare[[0, 1, 5, 6]], out[[0, 1, 5, 6]])
+
+
+def test_scalar_features_zero_amplitude_is_floored() -> None:
+    out = scalar_features(np.array([0.5]), np.array([0.0]), None, 0.0)
+    assert out[0] == pytest.approx(-9.0)
+    assert np.isfinite(out).all()
+
+
+def test_analyse_empty_cloud() -> None:
+    e = np.empty(0)
+    an = analyse_cloud(e, e, e, e, AnalysisConfig(m=4))
+    assert an.roi.empty
+    assert an.roi.n_roi_points == 0
+    assert an.properties is None
+    assert an.signature.shape == (20, 4, 4, 4)
+    assert an.signature.dtype == np.float32
+    assert not an.signature.any()
+    assert an.scalars.shape == (len(SCALAR_NAMES),)
+    assert not an.scalars.any()
+    assert an.prediction is None
+    assert an.r_sc == 0.0
+
+
+class FakePrediction:
+    confidence = 0.625
+
+
+class FakeClassifier:
+    """Records what analyse_cloud passes to predict."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[np.ndarray, np.ndarray | None]] = []
+
+    def predict(self, signature: np.ndarray, scalars: np.ndarray | None = None) -> FakePrediction:
+        self.calls.append((signature, scalars))
+        return FakePrediction()
+
+
+def blob_cloud(seed: int = 0) -> tuple[np.ndarray, ...]:
+    """Weak uniform clutter over 2 x 2 x 1 m and a bright blob at (1, 1, 0.5)."""
+    rng = np.random.default_rng(seed)
+    n_bg, n_obj = 3000, 300
+    x = np.concatenate([rng.uniform(0, 2, n_bg), rng.normal(1.0, 0.05, n_obj)])
+    y = np.concatenate([rng.uniform(0, 2, n_bg), rng.normal(1.0, 0.05, n_obj)])
+    d = np.concatenate([rng.uniform(0.05, 1.0, n_bg), rng.normal(0.5, 0.03, n_obj)])
+    a = np.concatenate([rng.uniform(0.002, 0.01, n_bg), rng.uniform(0.05, 0.1, n_obj)])
+    return x, y, d, a
+
+
+@pytest.mark.parametrize("m", [3, 5])
+def test_analyse_cloud_with_fake_classifier(m: int) -> None:
+    x, y, d, a = blob_cloud()
+    clf = FakeClassifier()
+    cfg = AnalysisConfig(m=m, attenuation_np_per_m=0.5)
+    an = analyse_cloud(x, y, d, a, cfg, classifier=clf)
+    assert len(clf.calls) == 1
+    sig, scalars = clf.calls[0]
+    assert sig.shape == (20, m, m, m)
+    assert scalars is not None
+    assert scalars.shape == (7,)
+    assert sig is an.signature
+    assert scalars is an.scalars
+    assert isinstance(an.prediction, FakePrediction)
+    assert an.r_sc == 0.625
+    # the RoI finds the blob, and the result is the composition of the documented steps
+    assert an.roi.n_roi_points >= MIN_SIGNATURE_POINTS
+    assert an.roi.point_mask[-300:].mean() > 0.9
+    keep = an.roi.point_mask
+    props = object_properties(x[keep], y[keep], d[keep], a[keep])
+    assert an.properties == props
+    assert props is not None
+    assert props.centre_m == pytest.approx((1.0, 1.0), abs=0.02)
+    np.testing.assert_array_equal(
+        an.signature, signature(x[keep], y[keep], d[keep], m, max_points=cfg.max_points)
+    )
+    np.testing.assert_array_equal(an.scalars, scalar_features(d[keep], a[keep], props, 0.5))
+
+
+def test_analyse_cloud_tiny_cloud_uses_all_points() -> None:
+    rng = np.random.default_rng(2)
+    x, y, d = rng.uniform(0, 1, (3, 5))
+    a = rng.uniform(0.01, 0.1, 5)
+    an = analyse_cloud(x, y, d, a, AnalysisConfig(m=3))
+    assert an.roi.n_roi_points < MIN_SIGNATURE_POINTS
+    assert an.properties == object_properties(x, y, d, a)
+    np.testing.assert_array_equal(an.signature, signature(x, y, d, 3, max_points=4096))
+    assert an.scalars[6] == pytest.approx(math.log10(5))
+    assert an.prediction is None
+
+
+def test_analyse_cloud_deterministic() -> None:
+    x, y, d, a = blob_cloud(seed=3)
+    first = analyse_cloud(x, y, d, a, AnalysisConfig(m=4))
+    second = analyse_cloud(list(x), list(y), list(d), list(a), AnalysisConfig(m=4))
+    np.testing.assert_array_equal(first.signature, second.signature)
+    np.testing.assert_array_equal(first.scalars, second.scalars)
+    np.testing.assert_array_equal(first.roi.point_mask, second.roi.point_mask)
