@@ -1,5 +1,5 @@
 # ScanCloud at scale: processes apart, meeting through a Zenoh router.
-# docker compose up  -> router, service (REST on :8000), and one simulated cart.
+# docker compose up  -> router, service (REST on :8000), one simulated cart, the RoI worker.
 services:
   zenoh:
     image: eclipse/zenoh:1.10.2  # the router, same release line as the eclipse-zenoh package
@@ -29,6 +29,15 @@ services:
     build: .
     command: ["simulate", "--survey", "compose-demo", "--url", "http://service:8000",
               "--zenoh-connect", "tcp/zenoh:7447"]
+    depends_on:
+      service:
+        condition: service_healthy
+
+  roi-worker:
+    build: .
+    command: ["roi-worker", "--url", "http://service:8000"]
+    environment:
+      SCANCLOUD_LOG_LEVEL: INFO
     depends_on:
       service:
         condition: service_healthy

@@ -6,13 +6,14 @@ from rich.console import Console
 
 
 def run(console: Console, which: str, quick: bool = False) -> None:
-    from bench import ingest, query, raw_layout, sim
+    from bench import analysis, ingest, query, raw_layout, sim
 
     benches = {
         "ingest": ingest.main,
         "query": query.main,
         "raw-layout": raw_layout.main,
         "sim": sim.main,
+        "analysis": analysis.main,
     }
     names = list(benches) if which == "all" else [which]
     for name in names:

@@ -99,6 +99,67 @@ def simulate(
     )
 
 
+@app.command("roi-worker")
+def roi_worker(
+    url: UrlOpt = DEFAULT_URL,
+    every_points: Annotated[
+        int, typer.Option("--every-points", "-I", help="I: new points that trigger an analysis")
+    ] = 2000,
+    every_s: Annotated[
+        float, typer.Option("--every-s", "-T", help="T: seconds after which any new point does")
+    ] = 5.0,
+    checkpoint: Annotated[
+        Path | None,
+        typer.Option(help="classifier checkpoint (default: the shipped scancloud/data/)"),
+    ] = None,
+    survey: Annotated[
+        str, typer.Option(help="comma-separated survey ids to analyse (default: all)")
+    ] = "",
+    poll_s: Annotated[float, typer.Option(help="pause between two passes, s")] = 0.5,
+    once: Annotated[
+        bool, typer.Option("--once", help="one pass over surveys with new points, then exit")
+    ] = False,
+) -> None:
+    """Run the RoI / classification worker: every I new points (or T s) per survey, analyse
+    the ScanCloud (RoI, signature, CNN) and post the analysis with its rewards."""
+    import logging
+
+    import httpx
+    from rich.logging import RichHandler
+
+    from clients.rest import ApiError
+    from workers.roi_worker import ClassifierMissingError, RoiWorkerSettings, main
+
+    given = {"classifier_path": checkpoint, "surveys": _split(survey) or None}
+    settings = RoiWorkerSettings(
+        service_url=url,
+        every_points=every_points,
+        every_s=every_s,
+        poll_s=poll_s,
+        **{k: v for k, v in given.items() if v is not None},  # else the environment's
+    )
+    if console.is_terminal:
+        logging.basicConfig(
+            level=settings.log_level,
+            format="%(message)s",
+            handlers=[RichHandler(console=console, show_path=False)],
+        )
+    else:  # a log file (``scancloud up``) or a pipe: one line per record
+        logging.basicConfig(
+            level=settings.log_level, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+        )
+    logging.getLogger("httpx").setLevel(logging.WARNING)  # not a line per request
+    try:
+        posted = main(settings, once=once)
+    except (ClassifierMissingError, ValueError) as exc:  # no checkpoint, or not a usable one
+        console.print(f"[red]{exc}[/red]", soft_wrap=True)
+        raise typer.Exit(2) from None
+    except (ApiError, httpx.TransportError) as exc:  # --once: the service is down or refused
+        console.print(f"[red]roi worker: {exc}[/red]", soft_wrap=True)
+        raise typer.Exit(1) from None
+    console.print(f"roi worker: {posted} analyses posted")
+
+
 @app.command()
 def up(
     once: Annotated[bool, typer.Option("--once", help="stop after the survey")] = False,
@@ -109,7 +170,8 @@ def up(
     medium: Annotated[str, typer.Option()] = "dry_sand",
     rate: Annotated[float, typer.Option(help="A-scans per second of the cart")] = 2000.0,
 ) -> None:
-    """Start everything on loopback (service, simulated cart), stream a survey, summarise."""
+    """Start everything on loopback (service, simulated cart, RoI worker), stream a survey,
+    summarise."""
     from cli.up import run_up
 
     run_up(
@@ -186,9 +248,40 @@ def validate_sim(
     raise typer.Exit(0 if ok else 1)
 
 
+@app.command("train-classifier")
+def train_classifier(
+    per_cell: Annotated[int, typer.Option(help="scenes per (medium, shape)")] = 40,
+    ms: Annotated[str, typer.Option(help="grid sides to train, comma separated")] = "3,5,8",
+    m: Annotated[int, typer.Option(help="grid side of the saved checkpoint")] = 8,
+    epochs: Annotated[int, typer.Option(help="training epochs per grid side")] = 25,
+    workers: Annotated[int, typer.Option(help="processes simulating the clouds")] = 2,
+    seed: Annotated[int, typer.Option(help="seed of the data and the training")] = 1,
+    checkpoint: Annotated[Path, typer.Option(help="checkpoint to write")] = Path(
+        "scancloud/data/classifier.pt"
+    ),
+    report: Annotated[Path, typer.Option(help="Markdown report to write (and .json)")] = Path(
+        "docs/results/classifier.md"
+    ),
+    data: Annotated[Path | None, typer.Option(help="cache of the simulated data (.npz)")] = None,
+) -> None:
+    """Simulate labelled ScanClouds, train the classifier per grid side, report, save."""
+    from cli.train_classifier import run_training
+
+    sides = tuple(int(v) for v in _split(ms))
+    command = (
+        f"scancloud train-classifier --per-cell {per_cell} --ms {ms} --m {m} --epochs {epochs} "
+        f"--seed {seed}"
+    )
+    run_training(
+        console, checkpoint, report, per_cell, sides, m, epochs, workers, seed, data, command
+    )
+
+
 @app.command()
 def bench(
-    which: Annotated[str, typer.Argument(help="ingest | query | raw-layout | sim | all")] = "all",
+    which: Annotated[
+        str, typer.Argument(help="ingest | query | raw-layout | sim | analysis | all")
+    ] = "all",
     quick: Annotated[bool, typer.Option("--quick", help="smaller sizes (for CI)")] = False,
 ) -> None:
     """Run benchmarks; each prints its figure beside a baseline measured in the same run."""

@@ -1,4 +1,9 @@
-"""``scancloud up``: every process on loopback, a streamed survey, a summary."""
+"""``scancloud up``: every process on loopback, a streamed survey, a summary.
+
+The processes: the service (:class:`clients.local_service.LocalService`), the simulated cart
+(``scancloud simulate``) and the RoI / classification worker (``scancloud roi-worker``, its log
+in ``<data_dir>/roi-worker.log``), all stopped with SIGINT when ``up`` ends.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,7 @@ import sys
 import time
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import IO
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -15,14 +21,59 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from clients.local_service import LocalService
 from clients.rest import ApiError, ScanCloudClient
 from scancloud.scene import default_scene
+from schemas.api import AnalysisPublic
+from workers.roi_worker import TRAIN_COMMAND, RoiWorkerSettings
 from workers.simulator import SimulatorSettings, plan
 
 READY_TIMEOUT_S = 60.0
+ANALYSIS_WAIT_S = 60.0  # after the survey, for the RoI worker's last analysis
 
 
-def spawn(args: list[str]) -> subprocess.Popen:
-    """Start ``scancloud <args>`` as a child process of this Python."""
-    return subprocess.Popen([sys.executable, "-m", "cli.main", *args])
+def spawn(args: list[str], log: IO[bytes] | None = None) -> subprocess.Popen:
+    """Start ``scancloud <args>`` as a child process of this Python (output to ``log``)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "cli.main", *args],
+        stdout=log,
+        stderr=None if log is None else subprocess.STDOUT,
+    )
+
+
+def start_roi_worker(
+    console: Console, url: str, survey: str, log_path: Path
+) -> tuple[subprocess.Popen | None, IO[bytes] | None]:
+    """The RoI worker on the survey, or None (with a warning) without a classifier."""
+    checkpoint = RoiWorkerSettings().checkpoint
+    if not checkpoint.is_file():
+        console.print(
+            f"[yellow]RoI worker not started: no classifier checkpoint at {checkpoint} "
+            f"(make it with `{TRAIN_COMMAND}`)[/yellow]",
+            soft_wrap=True,
+        )
+        return None, None
+    log = log_path.open("ab")
+    proc = spawn(["roi-worker", "--url", url, "--survey", survey], log)
+    return proc, log
+
+
+def wait_analysed(
+    api: ScanCloudClient, survey: str, worker: subprocess.Popen, timeout_s: float
+) -> list[AnalysisPublic]:
+    """Wait until the worker analysed the survey's last point; its analyses, oldest first."""
+    deadline = time.monotonic() + timeout_s
+    last_point = api.stats(survey).last_point_id or 0
+    while worker.poll() is None and time.monotonic() < deadline:
+        latest = api.latest_analysis(survey)
+        if latest is not None and latest.last_point_id >= last_point:
+            break
+        time.sleep(0.25)
+    items: list[AnalysisPublic] = []
+    after = 0
+    while True:
+        page = api.analyses(survey, after_id=after, limit=1000)
+        items.extend(page.items)
+        if page.next_cursor is None:
+            return items
+        after = page.next_cursor
 
 
 def stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> None:
@@ -56,9 +107,12 @@ def run_up(
         f"[bold]ScanCloud[/bold]: service on {url}, Zenoh on {zenoh_ep}, data in {data_dir}/"
     )
     service = LocalService(data_dir, port=port, zenoh_port=zenoh_port).start()
-    cart = None
+    cart = worker = worker_log = None
+    worker_log_path = data_dir / "roi-worker.log"
+    analyses: list[AnalysisPublic] | None = None
     try:
         service.wait_ready(READY_TIMEOUT_S)
+        worker, worker_log = start_roi_worker(console, url, survey, worker_log_path)
         with ScanCloudClient(url) as api:
             cart = spawn(
                 [
@@ -76,6 +130,11 @@ def run_up(
                 ]
             )
             traces = _follow(console, api, survey, cart, total)
+            if worker is not None:
+                with console.status("RoI worker: analysing the last points ..."):
+                    analyses = wait_analysed(
+                        api, survey, worker, RoiWorkerSettings().every_s + ANALYSIS_WAIT_S
+                    )
             stats = api.stats(survey)
             strongest = api.query(
                 f"SELECT median(depth_m), count(*) FROM (SELECT depth_m FROM points "
@@ -83,6 +142,7 @@ def run_up(
             ).rows[0]
         truth = scene.objects[0] if scene.objects else None
         _summary(console, url, survey, traces, total, stats, strongest, truth)
+        _analysis_summary(console, worker, analyses, worker_log_path)
         if cart.returncode:
             raise RuntimeError(f"the simulated cart exited with code {cart.returncode}")
         if not once:
@@ -93,6 +153,10 @@ def run_up(
     finally:
         if cart is not None:
             stop(cart)
+        if worker is not None:
+            stop(worker)
+        if worker_log is not None:
+            worker_log.close()
         service.stop()
 
 
@@ -143,3 +207,41 @@ def _summary(
         f'  SQL              : scancloud sql "SELECT cart, count(*) FROM v_points '
         f"WHERE survey_id = '{survey}' GROUP BY cart\""
     )
+
+
+def _analysis_summary(
+    console: Console,
+    worker: subprocess.Popen | None,
+    analyses: list[AnalysisPublic] | None,
+    log_path: Path,
+) -> None:
+    """The RoI worker's result: how many analyses, and what the latest one found."""
+    if worker is None:
+        return
+    if worker.poll() is not None:
+        console.print(
+            f"  RoI worker       : [red]exited with code {worker.returncode}[/red] "
+            f"(log {log_path})",
+            soft_wrap=True,
+        )
+    if not analyses:
+        console.print(f"  RoI analyses     : none yet (log {log_path})", soft_wrap=True)
+        return
+    a = analyses[-1]
+    props = a.properties or {}
+    found = f"{a.label} (r_sc {a.r_sc or 0.0:.3f})"
+    if props.get("material"):
+        found += f", material {props['material']}"
+    if props.get("depth_m") is not None:
+        found += f", top at {props['depth_m']:.3f} m"
+    console.print(
+        f"  RoI analyses     : {len(analyses)}, the latest over {a.n_points:,} points: {found}"
+    )
+    if a.roi_box is not None:
+        b = a.roi_box
+        console.print(
+            f"  RoI              : x {b.x_min:.2f}..{b.x_max:.2f} m, y {b.y_min:.2f}..{b.y_max:.2f}"
+            f" m, depth {b.depth_min:.2f}..{b.depth_max:.2f} m, {a.roi_n_points:,} points, "
+            f"volume {a.volume_m3 or 0.0:.4f} m3 (r_roi {a.r_roi or 0.0:.3f}); log {log_path}",
+            soft_wrap=True,
+        )

@@ -12,6 +12,7 @@ and a format version (:func:`save_checkpoint`, :func:`load_checkpoint`).
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -211,7 +212,8 @@ def save_checkpoint(path: Path, net: SignatureNet, extra: dict[str, Any] | None 
         "shapes": [str(s) for s in SHAPES],
         "materials": [m.value for m in MATERIALS],
         "state_dict": net.state_dict(),
-        "extra": extra or {},
+        # plain JSON values only, so the file loads with ``weights_only=True``
+        "extra": json.loads(json.dumps(extra or {}, default=str)),
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")

@@ -1,0 +1,180 @@
+"""``scancloud train-classifier``: simulate labelled clouds, train, evaluate, report, save."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from scancloud.classifier import SHAPES, save_checkpoint
+from scancloud.classifier_training import (
+    MATERIAL_NAMES,
+    Evaluation,
+    TrainConfig,
+    evaluate,
+    train_classifier,
+)
+from scancloud.shape_data import DataConfig, Dataset, make_dataset
+
+
+def _pct(v: float) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.1f} %"
+
+
+def report_markdown(
+    command: str,
+    data_cfg: DataConfig,
+    train_cfg: TrainConfig,
+    evals: dict[int, Evaluation],
+    main_m: int,
+    seconds: float,
+) -> str:
+    """The Markdown report of one run (the main grid side in detail, accuracy against m)."""
+    ev = evals[main_m]
+    names = [str(s) for s in SHAPES]
+    lines = [
+        "# Shape and material classifier: held-out report",
+        "",
+        f"Made by `{command}` in {seconds / 60:.1f} min.",
+        "",
+        f"Data: {data_cfg.per_cell} scenes per (medium, shape), {len(SHAPES)} shapes x "
+        f"{len(data_cfg.media)} media; {100 * data_cfg.partial_share:.0f} % surveyed along a "
+        f"partial path ({data_cfg.partial_fraction[0]:.0%}-{data_cfg.partial_fraction[1]:.0%} "
+        f"of the lawnmower); lawnmower {data_cfg.line_spacing_m} m x {data_cfg.trace_spacing_m} "
+        f"m; seed {data_cfg.seed}. Held-out split {train_cfg.test_share:.0%} stratified by "
+        f"(medium, shape): {ev.n_test} scenes never trained on. Epochs {train_cfg.epochs}.",
+        "",
+        "Accuracy counts clouds with no object and objects that left at least 8 echo points;",
+        "undetected objects are the detection rate's (trained as `none`).",
+        "",
+        f"## Grid m = {main_m}",
+        "",
+        "| medium | shape accuracy, full coverage | detection rate | material accuracy |"
+        " RoI recall | RoI precision | RoI core recall | RoI energy recall |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in data_cfg.media:
+        r = ev.roi_by_medium[name]
+        lines.append(
+            f"| {name} | {_pct(ev.accuracy_full_by_medium[name])} | "
+            f"{_pct(ev.detection_by_medium[name])} | {_pct(ev.material_by_medium[name])} | "
+            f"{_pct(r['recall'])} | {_pct(r['precision'])} | {_pct(r['core_recall'])} | "
+            f"{_pct(r['energy_recall'])} |"
+        )
+    lines += [
+        "",
+        f"- shape accuracy, full coverage: {_pct(ev.accuracy_full)}; partial coverage: "
+        f"{_pct(ev.accuracy_partial)}",
+        f"- material accuracy (detected objects): {_pct(ev.material_accuracy)} over "
+        f"{', '.join(MATERIAL_NAMES)}",
+        f"- median depth error (object's top): {_pct(ev.depth_rel_err_median)}",
+        f"- median straight-pipe orientation error: {ev.pipe_azimuth_err_median_deg:.1f} deg",
+        "",
+        "Confusion (full coverage; rows true, columns predicted):",
+        "",
+        "| | " + " | ".join(names) + " |",
+        "|---" * (len(names) + 1) + "|",
+    ]
+    for name, row in zip(names, ev.confusion, strict=True):
+        lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
+    lines += ["", "## Accuracy against m (full coverage, held out)", "", "| m | accuracy |"]
+    lines.append("|---|---|")
+    for m in sorted(evals):
+        lines.append(f"| {m} | {_pct(evals[m].accuracy_full)} |")
+    lines += [
+        "",
+        "RoI recall counts every point the object made, hyperbola tails included; core recall",
+        "only the object's points within 0.25 m of its plan; energy recall weighs them by",
+        "amplitude squared.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def run_training(
+    console: Console,
+    checkpoint: Path,
+    report: Path,
+    per_cell: int,
+    ms: tuple[int, ...],
+    main_m: int,
+    epochs: int,
+    workers: int,
+    seed: int,
+    data_path: Path | None,
+    command: str,
+) -> dict[int, Evaluation]:
+    """Make (or load) the data, train one network per m, evaluate, write report and checkpoint."""
+    started = time.perf_counter()
+    if main_m not in ms:
+        ms = (*ms, main_m)
+    data_cfg = DataConfig(per_cell=per_cell, ms=tuple(sorted(set(ms))), seed=seed)
+    if data_path is not None and data_path.exists():
+        data = Dataset.load(str(data_path))
+        console.print(f"data: {len(data)} samples from {data_path}")
+    else:
+        n = per_cell * len(data_cfg.media) * len(data_cfg.shapes)
+        with Progress(console=console) as bar:
+            task = bar.add_task("simulating clouds", total=n)
+            data = make_dataset(data_cfg, workers, lambda k: bar.update(task, completed=k))
+        if data_path is not None:
+            data.save(str(data_path))
+    train_cfg = TrainConfig(epochs=epochs, seed=seed)
+    evals: dict[int, Evaluation] = {}
+    for m in data_cfg.ms:
+        with Progress(console=console) as bar:
+            task = bar.add_task(f"training m = {m}", total=epochs)
+
+            def tick(epoch: int, loss: float, acc: float, bar=bar, task=task) -> None:
+                bar.update(task, completed=epoch)
+
+            clf, history, test_idx = train_classifier(data, m, train_cfg, tick)
+        evals[m] = evaluate(clf, data, test_idx, m)
+        console.print(f"m = {m}: held-out full-coverage accuracy {_pct(evals[m].accuracy_full)}")
+        if m == main_m:
+            save_checkpoint(
+                checkpoint,
+                clf.net.cpu(),
+                {
+                    "command": command,
+                    "data": dataclasses.asdict(data_cfg),
+                    "analysis": dataclasses.asdict(data_cfg.analysis),
+                    "train": {k: v for k, v in dataclasses.asdict(train_cfg).items()},
+                    "history": dataclasses.asdict(history),
+                    "evaluation": dataclasses.asdict(evals[m]),
+                },
+            )
+    seconds = time.perf_counter() - started
+    report.parent.mkdir(parents=True, exist_ok=True)
+    report.write_text(report_markdown(command, data_cfg, train_cfg, evals, main_m, seconds))
+    report.with_suffix(".json").write_text(
+        json.dumps({str(m): dataclasses.asdict(e) for m, e in evals.items()}, indent=1)
+    )
+    ev = evals[main_m]
+    table = Table(title=f"held-out figures, m = {main_m}")
+    for col in ("medium", "shape acc.", "detected", "material acc.", "RoI recall", "RoI prec."):
+        table.add_column(col)
+    for name in data_cfg.media:
+        r = ev.roi_by_medium[name]
+        table.add_row(
+            name,
+            _pct(ev.accuracy_full_by_medium[name]),
+            _pct(ev.detection_by_medium[name]),
+            _pct(ev.material_by_medium[name]),
+            _pct(r["recall"]),
+            _pct(r["precision"]),
+        )
+    console.print(table)
+    console.print(
+        f"depth error median {_pct(ev.depth_rel_err_median)}, pipe orientation error median "
+        f"{ev.pipe_azimuth_err_median_deg:.1f} deg; accuracy against m: "
+        + ", ".join(f"{m}: {_pct(e.accuracy_full)}" for m, e in sorted(evals.items()))
+    )
+    console.print(f"checkpoint {checkpoint}, report {report} ({seconds / 60:.1f} min)")
+    return evals

@@ -1,0 +1,40 @@
+"""``scancloud train-classifier`` end to end on a tiny plan: data, training, report, checkpoint."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from typer.testing import CliRunner
+
+from cli.main import app
+from scancloud.analysis import AnalysisConfig, analyse_cloud
+from scancloud.classifier import SHAPES, load_checkpoint
+from scancloud.clouds import survey_cloud
+from scancloud.shapes import random_scene
+from scancloud.trajectory import lawnmower
+
+
+def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) -> None:
+    ckpt, report = tmp_path / "clf.pt", tmp_path / "report.md"
+    args = ["train-classifier", "--per-cell", "2", "--ms", "3", "--m", "3", "--epochs", "2"]
+    args += ["--workers", "1", "--checkpoint", str(ckpt), "--report", str(report)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    text = report.read_text()
+    assert "Accuracy against m" in text and "| dry_sand |" in text and "Confusion" in text
+    figures = json.loads(report.with_suffix(".json").read_text())
+    assert set(figures) == {"3"} and figures["3"]["n_test"] > 0
+    clf, extra = load_checkpoint(ckpt)
+    assert clf.config.m == 3 and extra["analysis"]["m"] == 8  # the RoI/signature settings used
+    assert len(extra["history"]["loss"]) == 2
+    # the saved classifier reads a cloud the way the worker will
+    rng = np.random.default_rng(5)
+    scene = random_scene(rng, medium="dry_sand")
+    cloud = survey_cloud(scene, lawnmower(scene.area, 0.25, 0.05), rng)
+    an = analyse_cloud(
+        cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, AnalysisConfig(m=3), clf
+    )
+    assert an.prediction.label in {str(s) for s in SHAPES}
+    assert abs(sum(an.prediction.shape_probs.values()) - 1.0) < 1e-6
