@@ -25,7 +25,7 @@ import numpy as np
 from rich.console import Console
 
 from bench._procs import figures_table, load_avg, machine_info, print_machine
-from scancloud.analysis import MIN_SIGNATURE_POINTS, AnalysisConfig, analyse_cloud
+from scancloud.analysis import MIN_SIGNATURE_POINTS, SCALAR_NAMES, AnalysisConfig, analyse_cloud
 from scancloud.clouds import survey_cloud
 from scancloud.fisher import signature
 from scancloud.roi import find_roi
@@ -108,7 +108,7 @@ def classifier_for_timing(settings: RoiWorkerSettings) -> tuple[Any, AnalysisCon
 
     torch.manual_seed(0)
     torch.set_num_threads(settings.torch_threads)
-    net = SignatureNet(ClassifierConfig(m=8, in_channels=20, n_scalars=7))
+    net = SignatureNet(ClassifierConfig(m=8, in_channels=20, n_scalars=len(SCALAR_NAMES)))
     config = analysis_config({}, 8, settings.max_points)
     return (
         Classifier(net, settings.device),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import duckdb
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -12,6 +13,8 @@ from clients.rest import ScanCloudClient
 from service.store.queries import POINT_COLUMNS
 
 PAGE_POINTS = 1_000_000
+# columns a store file last opened by an older service lacks, and the value its migration gives
+_ADDED_LATER = {"polarity": "0::TINYINT"}  # migration 0003
 
 
 def _pages_online(api: ScanCloudClient, survey: str):
@@ -23,11 +26,25 @@ def _pages_online(api: ScanCloudClient, survey: str):
             return
 
 
+def _offline_columns(con: duckdb.DuckDBPyConnection) -> str:
+    """POINT_COLUMNS as the file has them (read-only: it is not migrated here)."""
+    have = {
+        r[0]
+        for r in con.execute(
+            "SELECT column_name FROM information_schema.columns WHERE table_name = 'points'"
+        ).fetchall()
+    }
+    return ", ".join(
+        f"{_ADDED_LATER[c]} AS {c}" if c not in have and c in _ADDED_LATER else c
+        for c in POINT_COLUMNS
+    )
+
+
 def _pages_offline(data_dir: Path, survey: str):
     con = open_read_only(data_dir)
     try:
         reader = con.sql(
-            f"SELECT {', '.join(POINT_COLUMNS)} FROM points WHERE survey_id = ? ORDER BY id",
+            f"SELECT {_offline_columns(con)} FROM points WHERE survey_id = ? ORDER BY id",
             params=[survey],
         ).to_arrow_reader(batch_size=PAGE_POINTS)
         for batch in reader:

@@ -136,6 +136,10 @@ class Picks:
         float32 (n_points,), depth below the surface, m.
     amplitude : numpy.ndarray
         float32 (n_points,), envelope over the direct-wave reference (``r_amp``).
+    polarity : numpy.ndarray
+        int8 (n_points,), sign of the cleaned trace at the peak (-1, 0 or +1): the sign of the
+        reflection coefficient times the wavelet's centre lobe, so a metal or water-filled
+        object and an air void or plastic pipe in the same soil give opposite signs.
     """
 
     trace: np.ndarray
@@ -143,6 +147,7 @@ class Picks:
     twt_ns: np.ndarray
     depth_m: np.ndarray
     amplitude: np.ndarray
+    polarity: np.ndarray
 
     def __len__(self) -> int:
         return int(self.trace.shape[0])
@@ -156,6 +161,7 @@ class Picks:
             twt_ns=np.concatenate([p.twt_ns for p in parts]),
             depth_m=np.concatenate([p.depth_m for p in parts]),
             amplitude=np.concatenate([p.amplitude for p in parts]),
+            polarity=np.concatenate([p.polarity for p in parts]),
         )
 
 
@@ -556,7 +562,11 @@ def pick_points(
     amplitude = (np.sqrt(value) / np.float32(reference)).astype(np.float32)
     twt = ((sample + start - acq.time_zero_sample) * acq.dt_ns).astype(np.float32)
     depth = depth_from_twt(twt, acq.velocity_m_per_ns, acq.antenna_offset_m)
-    return Picks(trace=trace, rank=rank, twt_ns=twt, depth_m=depth, amplitude=amplitude)
+    at = np.clip(np.rint(sample).astype(np.int64) + start, 0, ns - 1)
+    polarity = np.sign(cleaned[trace, at]).astype(np.int8)
+    return Picks(
+        trace=trace, rank=rank, twt_ns=twt, depth_m=depth, amplitude=amplitude, polarity=polarity
+    )
 
 
 def analyse(

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from scancloud.fisher import signature
+from scancloud.medium import C0_M_PER_NS
 from scancloud.reflectors import SPREADING_REF_M
 from scancloud.roi import RoiConfig, RoiResult, find_roi
 
@@ -31,6 +32,8 @@ SCALAR_NAMES: tuple[str, ...] = (
     "extent_minor_m",
     "depth_spread_m",
     "log10_points",
+    "core_polarity",
+    "host_eps_r",
 )
 """The scalar features joined to the signature, in order (:func:`scalar_features`)."""
 BRIGHT_SHARE = 0.5
@@ -54,6 +57,9 @@ class AnalysisConfig:
     attenuation_np_per_m : float
         The medium's amplitude attenuation, Np/m, undone in the gain-corrected amplitude (0 when
         the medium is not known).
+    velocity_m_per_ns : float or None
+        The survey's velocity; gives the host permittivity feature (0 when None), against which
+        an object's reflection sign means a denser or lighter material.
     signature_scope : {"roi", "cloud"}
         Points the signature and properties describe: the RoI's (the paper) or the whole
         cloud's (a cloud around one object, where the RoI keeps only the object's core).
@@ -63,6 +69,7 @@ class AnalysisConfig:
     m: int = 8
     max_points: int = 4096
     attenuation_np_per_m: float = 0.0
+    velocity_m_per_ns: float | None = None
     signature_scope: str = "roi"
 
     def __post_init__(self) -> None:
@@ -234,12 +241,15 @@ def scalar_features(
     amplitude: FloatArray,
     properties: ObjectProperties | None,
     attenuation_np_per_m: float,
+    polarity: FloatArray | None = None,
+    velocity_m_per_ns: float | None = None,
 ) -> np.ndarray:
     """The scalar features of :data:`SCALAR_NAMES` for the signature's points.
 
     Gain-corrected amplitude levels (:func:`gain_corrected`) carry the material's contrast;
-    depth, extents and the points' count carry size and coverage. Float32 (7,); zeros for an
-    empty set.
+    the core's amplitude-weighted mean polarity its sign (denser or lighter than the host,
+    whose permittivity follows from the velocity); depth, extents and the points' count carry
+    size and coverage. Float32 (len(SCALAR_NAMES),); zeros for an empty set.
     """
     out = np.zeros(len(SCALAR_NAMES), np.float32)
     if depth.size == 0:
@@ -251,6 +261,11 @@ def scalar_features(
         out[3], out[4] = properties.extent_major_m, properties.extent_minor_m
     out[5] = float(np.percentile(depth, 95) - np.percentile(depth, 5))
     out[6] = math.log10(depth.size)
+    if polarity is not None:
+        core = bright_core(amplitude)
+        out[7] = float(np.average(polarity[core], weights=amplitude[core] + 1e-12))
+    if velocity_m_per_ns:
+        out[8] = (C0_M_PER_NS / velocity_m_per_ns) ** 2
     return out
 
 
@@ -261,6 +276,7 @@ def analyse_cloud(
     amplitude: npt.ArrayLike,
     config: AnalysisConfig | None = None,
     classifier: ClassifierLike | None = None,
+    polarity: npt.ArrayLike | None = None,
 ) -> CloudAnalysis:
     """RoI, properties, signature and (with a classifier) classification of one cloud.
 
@@ -272,6 +288,8 @@ def analyse_cloud(
         Parameters (defaults when None).
     classifier : ClassifierLike, optional
         A trained classifier whose grid side is ``config.m``.
+    polarity : array_like of int, shape (n,), optional
+        Reflection sign of each point (0 where unknown).
 
     Returns
     -------
@@ -290,6 +308,7 @@ def analyse_cloud(
         sig = signature(sx, sy, sd, cfg.m, max_points=cfg.max_points)
     else:
         sig = np.zeros((20, cfg.m, cfg.m, cfg.m), np.float32)
-    scalars = scalar_features(sd, sa, props, cfg.attenuation_np_per_m)
+    sp = None if polarity is None else np.asarray(polarity, np.float64)[keep]
+    scalars = scalar_features(sd, sa, props, cfg.attenuation_np_per_m, sp, cfg.velocity_m_per_ns)
     prediction = None if classifier is None else classifier.predict(sig, scalars)
     return CloudAnalysis(roi, props, sig, scalars, prediction)

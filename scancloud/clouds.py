@@ -48,6 +48,8 @@ class ScanCloud:
         Envelope over the cart's direct-wave reference (``r_amp``).
     trace : ndarray of int64, shape (n,)
         Index of the point's trace in the trajectory (the cart's ``seq``).
+    polarity : ndarray of int8, shape (n,)
+        Sign of the reflection at the point (:attr:`scancloud.amplitude.Picks.polarity`).
     is_object : ndarray of bool, shape (n,) or None
         Ground truth: the scene's objects made the point (None when not computed).
     """
@@ -58,6 +60,7 @@ class ScanCloud:
     twt_ns: FloatArray
     amplitude: FloatArray
     trace: npt.NDArray[np.int64]
+    polarity: npt.NDArray[np.int8]
     is_object: npt.NDArray[np.bool_] | None = None
 
     def __len__(self) -> int:
@@ -78,6 +81,7 @@ class ScanCloud:
             self.twt_ns[k],
             self.amplitude[k],
             self.trace[k],
+            self.polarity[k],
             None if self.is_object is None else self.is_object[k],
         )
 
@@ -85,7 +89,7 @@ class ScanCloud:
     def empty(cls) -> ScanCloud:
         """A cloud without points."""
         f = np.empty(0)
-        return cls(f, f, f, f, f, np.empty(0, np.int64), np.empty(0, bool))
+        return cls(f, f, f, f, f, np.empty(0, np.int64), np.empty(0, np.int8), np.empty(0, bool))
 
 
 def acquisition(scene: Scene) -> Acquisition:
@@ -183,13 +187,14 @@ def survey_cloud(
                 picks.twt_ns.astype(np.float64),
                 picks.amplitude.astype(np.float64),
                 trace,
+                picks.polarity,
                 is_obj,
             )
         )
     if not parts:
         return ScanCloud.empty()
     cols = [np.concatenate(c) for c in zip(*parts, strict=True)]
-    return ScanCloud(*cols[:6], is_object=cols[6] if truth else None)
+    return ScanCloud(*cols[:7], is_object=cols[7] if truth else None)
 
 
 def partial_path(path: Trajectory, fraction: float, rng: np.random.Generator) -> Trajectory:

@@ -47,11 +47,13 @@ class RoiConfig:
     Attributes
     ----------
     voxel_m : tuple of float
-        Voxel edge along x, y and depth, m. The defaults (0.05, 0.05, 0.025) match a cart's
-        trace and line spacing of a few centimetres and the depth resolution of a 400-900 MHz
-        antenna in soil (a quarter wavelength, ~0.03 m at 0.1 m/ns and 800 MHz): a buried pipe
-        of 0.1-0.3 m then spans a few voxels per axis, enough to concentrate its energy in a
-        slice without splitting one reflection over many voxels.
+        Voxel edge along x, y and depth, m. The defaults (0.25, 0.25, 0.05): lateral voxels no
+        finer than the survey's line spacing (0.25 m lines; finer voxels leave every other
+        slice empty across the lines) and about half the pulse length of the 500 MHz antenna in
+        depth. Chosen on simulated dry-sand clouds (48 objects, ``scancloud train-classifier``'s
+        scenes) against (0.05, 0.05, 0.025), (0.1, 0.1, 0.05), (0.2, 0.2, 0.1) and
+        (0.25, 0.25, 0.1): median recall of the object's points 0.98 and precision 0.88,
+        against 0.21 / 1.00 with the finest voxels.
     alpha_renyi : float
         Order of the Renyi entropy, >= 0 (``math.inf`` allowed); 1 means Shannon. The default
         2 (collision entropy) is dominated by the strongest voxels of a slice, so a compact
@@ -64,10 +66,12 @@ class RoiConfig:
         ``floor_energy > 0``.
     floor_energy : float
         Energy added to every voxel of the grid, occupied or not, before the entropies: the
-        energy a voxel can hold without yielding a point, ``h**2`` for the ingest's threshold
-        ``h`` (0.002 by default). With it an empty slice is uniform, the highest entropy,
-        so it counts as background instead of being left out, and a cloud made only of an
-        object's echoes still has background slices around the object for Otsu to separate;
+        energy a voxel can hold without yielding a point, ``(h / 2)**2`` for the ingest's
+        threshold ``h`` (0.002 by default; ``h**2`` kept only the object's core, recall 0.4,
+        ``(h / 4)**2`` let sparse tails reach the background class). With it an empty slice
+        is uniform, the highest entropy, so it counts as background instead of being left
+        out, and a cloud made only of an object's echoes still has background slices around
+        the object for Otsu to separate;
         a slice crossing the object's bright core stays far below ``log n``. 0 disables it
         (then ``min_slice_energy`` applies).
     alpha_shape_m : float
@@ -104,10 +108,10 @@ class RoiConfig:
         0.064 m^3, more than the reflections of one utility in a survey patch fill.
     """
 
-    voxel_m: tuple[float, float, float] = (0.05, 0.05, 0.025)
+    voxel_m: tuple[float, float, float] = (0.25, 0.25, 0.05)
     alpha_renyi: float = 2.0
     min_slice_energy: float = 0.05
-    floor_energy: float = 0.002**2
+    floor_energy: float = 0.001**2
     alpha_shape_m: float = 0.15
     volume_ref_m3: float = 0.02
     kappa: float = 1.0

@@ -194,8 +194,14 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
     if partial:
         path = partial_path(path, float(rng.uniform(*cfg.partial_fraction)), rng)
     cloud = survey_cloud(scene, path, rng)
-    acfg = replace(cfg.analysis, attenuation_np_per_m=scene.medium.attenuation_np_per_m)
-    an = analyse_cloud(cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, acfg)
+    acfg = replace(
+        cfg.analysis,
+        attenuation_np_per_m=scene.medium.attenuation_np_per_m,
+        velocity_m_per_ns=scene.medium.velocity_m_per_ns,
+    )
+    an = analyse_cloud(
+        cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, acfg, polarity=cloud.polarity
+    )
     use_roi = acfg.signature_scope == "roi" and an.roi.n_roi_points >= MIN_SIGNATURE_POINTS
     roi_keep = an.roi.point_mask if use_roi else np.ones(len(cloud), bool)
     sigs = {}

@@ -71,6 +71,12 @@ class PointPublic(BaseModel):
     twt_ns: float = Field(description="two-way travel time from time zero, ns")
     depth_m: float
     amplitude: float = Field(description="envelope over the cart's direct-wave reference (r_amp)")
+    polarity: int = Field(
+        ge=-1,
+        le=1,
+        description="sign of the reflection: the cleaned trace's sign at the peak (-1, 0 or +1; "
+        "0 for points stored before store version 3)",
+    )
 
 
 class PointPage(BaseModel):

@@ -170,7 +170,8 @@ def analysis_config(extra: dict[str, Any], m: int, max_points: int | None = None
     network's grid side; ``max_points`` overrides the checkpoint's.
     """
     saved = extra.get("analysis") if isinstance(extra.get("analysis"), dict) else {}
-    names = {f.name for f in dataclasses.fields(AnalysisConfig)} - {"attenuation_np_per_m"}
+    per_survey = {"attenuation_np_per_m", "velocity_m_per_ns"}
+    names = {f.name for f in dataclasses.fields(AnalysisConfig)} - per_survey
     kw: dict[str, Any] = {k: v for k, v in saved.items() if k in names and k != "roi"}
     if isinstance(saved.get("roi"), dict):
         roi_names = {f.name for f in dataclasses.fields(RoiConfig)}
@@ -200,7 +201,10 @@ class Cloud:
         self.max_id = 0
 
     def append(self, table: Any) -> int:
-        """Add an Arrow table of points (``id, x_m, y_m, depth_m, amplitude``); returns its rows."""
+        """Add an Arrow table of points (``id, x_m, y_m, depth_m, amplitude, polarity``).
+
+        Returns its rows; a table without ``polarity`` (an older service) gives 0 there.
+        """
         if table.num_rows == 0:
             return 0
         cols = tuple(
@@ -213,6 +217,10 @@ class Cloud:
                 ("amplitude", np.float64),
             )
         )
+        if "polarity" in table.column_names:
+            cols += (table.column("polarity").to_numpy().astype(np.float64, copy=False),)
+        else:
+            cols += (np.zeros(table.num_rows),)
         self._parts.append(cols)
         self._cols = None
         self.n += table.num_rows
@@ -220,11 +228,11 @@ class Cloud:
         return table.num_rows
 
     def columns(self) -> tuple[np.ndarray, ...]:
-        """``(id, x, y, depth, amplitude)`` of every point so far."""
+        """``(id, x, y, depth, amplitude, polarity)`` of every point so far."""
         if self._cols is None:
             if not self._parts:
                 empty = np.empty(0)
-                self._cols = (np.empty(0, np.int64), empty, empty, empty, empty)
+                self._cols = (np.empty(0, np.int64), empty, empty, empty, empty, empty)
             else:
                 self._cols = tuple(np.concatenate(c) for c in zip(*self._parts, strict=True))
                 self._parts = [self._cols]
@@ -248,6 +256,7 @@ class SurveyState:
 
     survey_id: str
     attenuation_np_per_m: float
+    velocity_m_per_ns: float | None = None
     cloud: Cloud | None = None  # None: not in memory (nothing new since the last analysis)
     cursor: int | None = None  # the highest point id read
     last_point_id: int = 0  # of the latest analysis
@@ -456,7 +465,7 @@ class RoiWorker:
         The cloud is read only when points came after the latest analysis (else it is read
         when they come), so a start over many finished surveys reads none of their points.
         """
-        state = SurveyState(survey.id, self._attenuation(survey))
+        state = SurveyState(survey.id, self._attenuation(survey), survey.velocity_m_per_ns)
         latest = self.api.latest_analysis(survey.id)
         state.last_point_id = 0 if latest is None else latest.last_point_id
         for cart in self._carts(survey.id):
@@ -565,9 +574,13 @@ class RoiWorker:
         self._fetch_points(state)
         if state.cloud is None:  # not reached: new points are read into memory
             return 0
-        ids, x, y, depth, amp = state.cloud.columns()
-        config = dataclasses.replace(self.config, attenuation_np_per_m=state.attenuation_np_per_m)
-        result = analyse_cloud(x, y, depth, amp, config, self.classifier)
+        ids, x, y, depth, amp, polarity = state.cloud.columns()
+        config = dataclasses.replace(
+            self.config,
+            attenuation_np_per_m=state.attenuation_np_per_m,
+            velocity_m_per_ns=state.velocity_m_per_ns,
+        )
+        result = analyse_cloud(x, y, depth, amp, config, self.classifier, polarity=polarity)
         analysed_s = time.perf_counter() - started
         rewards, carried = self._rewards(state, steps, result)
         body = self._body(state, ids, result, rewards)

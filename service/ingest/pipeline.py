@@ -485,6 +485,7 @@ class IngestPipeline:
                     "twt_ns": picks.twt_ns[order],
                     "depth_m": picks.depth_m[order],
                     "amplitude": picks.amplitude[order],
+                    "polarity": picks.polarity[order],
                     "zkey": zkey[order],
                 }
             )

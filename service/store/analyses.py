@@ -259,6 +259,32 @@ def _keyset_where(
     return " AND ".join(clauses), params
 
 
+def _keyset_page(
+    cur: duckdb.DuckDBPyConnection,
+    table: str,
+    columns: tuple[str, ...],
+    key: str,
+    survey_id: str,
+    cart: str | None,
+    after_n: int | None,
+    cursor: str | None,
+    limit: int,
+) -> tuple[list[dict], str | None]:
+    """Rows of ``table`` in (cart, ``key``) order, at most ``limit``; and the next cursor.
+
+    ``cart`` and ``after_n`` (``key > after_n``) filter; ``cursor`` is the ``"<cart>:<key>"``
+    a previous page returned as its next cursor.
+    """
+    where, params = _keyset_where(survey_id, cart, parse_cursor(cursor, key), after_n, key)
+    rows = cur.execute(
+        f"SELECT {', '.join(columns)} FROM {table} WHERE {where} ORDER BY cart, {key} LIMIT ?",
+        [*params, limit + 1],
+    ).fetchall()
+    items = [dict(zip(columns, r, strict=True)) for r in rows[:limit]]
+    nxt = f"{items[-1]['cart']}:{items[-1][key]}" if len(rows) > limit else None
+    return items, nxt
+
+
 def list_rewards(
     cur: duckdb.DuckDBPyConnection,
     survey_id: str,
@@ -268,15 +294,9 @@ def list_rewards(
     limit: int,
 ) -> tuple[list[dict], str | None]:
     """Rewards in (cart, step) order, at most ``limit``; and the next cursor."""
-    where, params = _keyset_where(survey_id, cart, parse_cursor(cursor, "step"), after_step, "step")
-    rows = cur.execute(
-        f"SELECT {', '.join(REWARD_COLUMNS)} FROM rewards WHERE {where} "
-        "ORDER BY cart, step LIMIT ?",
-        [*params, limit + 1],
-    ).fetchall()
-    items = [dict(zip(REWARD_COLUMNS, r, strict=True)) for r in rows[:limit]]
-    nxt = f"{items[-1]['cart']}:{items[-1]['step']}" if len(rows) > limit else None
-    return items, nxt
+    return _keyset_page(
+        cur, "rewards", REWARD_COLUMNS, "step", survey_id, cart, after_step, cursor, limit
+    )
 
 
 # --- A-scan index --------------------------------------------------------------------------
@@ -291,12 +311,6 @@ def list_ascans(
     limit: int,
 ) -> tuple[list[dict], str | None]:
     """A-scan index rows (no samples) in (cart, seq) order, at most ``limit``; next cursor."""
-    where, params = _keyset_where(survey_id, cart, parse_cursor(cursor, "seq"), after_seq, "seq")
-    rows = cur.execute(
-        f"SELECT {', '.join(ASCAN_META_COLUMNS)} FROM ascans WHERE {where} "
-        "ORDER BY cart, seq LIMIT ?",
-        [*params, limit + 1],
-    ).fetchall()
-    items = [dict(zip(ASCAN_META_COLUMNS, r, strict=True)) for r in rows[:limit]]
-    nxt = f"{items[-1]['cart']}:{items[-1]['seq']}" if len(rows) > limit else None
-    return items, nxt
+    return _keyset_page(
+        cur, "ascans", ASCAN_META_COLUMNS, "seq", survey_id, cart, after_seq, cursor, limit
+    )

@@ -28,7 +28,18 @@ _SURVEY_COLUMNS = (
     "scene",
     "created_at",
 )
-POINT_COLUMNS = ("id", "cart", "seq", "rank", "x_m", "y_m", "twt_ns", "depth_m", "amplitude")
+POINT_COLUMNS = (
+    "id",
+    "cart",
+    "seq",
+    "rank",
+    "x_m",
+    "y_m",
+    "twt_ns",
+    "depth_m",
+    "amplitude",
+    "polarity",
+)
 MAX_BSCAN_TRACES = 8192
 
 

@@ -21,7 +21,7 @@ import pytest
 
 from clients.local_service import LocalService
 from clients.rest import ScanCloudClient
-from scancloud.analysis import AnalysisConfig
+from scancloud.analysis import SCALAR_NAMES, AnalysisConfig
 from scancloud.classifier import ClassifierConfig, SignatureNet, save_checkpoint
 from scancloud.scene import default_scene
 from schemas.frames import AscanFrame, encode_frame
@@ -43,7 +43,7 @@ SURVEY = "roi"
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("ckpt") / "untrained.pt"
-    net = SignatureNet(ClassifierConfig(m=8, in_channels=20, n_scalars=7))
+    net = SignatureNet(ClassifierConfig(m=8, in_channels=20, n_scalars=len(SCALAR_NAMES)))
     save_checkpoint(path, net, {"note": "untrained, for the worker's mechanics test"})
     return path
 

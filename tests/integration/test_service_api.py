@@ -63,6 +63,8 @@ def test_points_are_on_the_reflector_at_its_depth(api: ScanCloudClient) -> None:
     assert strongest["twt_ns"] == pytest.approx(8.0, abs=0.1)
     assert strongest["depth_m"] == pytest.approx(np.sqrt(0.4**2 - 0.05**2), abs=0.01)
     assert strongest["x_m"] == pytest.approx(1.0, abs=0.25)
+    # every point carries the sign of its reflection, and the reflector has one (not 0)
+    assert {p["polarity"] for p in pts} <= {-1, 0, 1} and strongest["polarity"] != 0
 
 
 def test_points_filters_and_cursor_paging(api: ScanCloudClient) -> None:
@@ -108,6 +110,7 @@ def test_points_in_binary_formats_match_json(api: ScanCloudClient, fmt: str) -> 
         table = pa_csv.read_csv(io.BytesIO(r.content))
     assert table.column("id").to_pylist() == [p["id"] for p in rows]
     assert np.allclose(table.column("depth_m").to_numpy(), [p["depth_m"] for p in rows], atol=1e-6)
+    assert table.column("polarity").to_pylist() == [p["polarity"] for p in rows]
 
 
 def test_ascan_and_bscan_return_the_raw_samples(api: ScanCloudClient) -> None:

@@ -18,6 +18,7 @@ from scancloud.analysis import (
     scalar_features,
 )
 from scancloud.fisher import signature
+from scancloud.medium import C0_M_PER_NS
 from scancloud.reflectors import SPREADING_REF_M
 
 
@@ -158,7 +159,7 @@ def test_object_properties_to_dict() -> None:
 def test_scalar_features_empty_is_zeros() -> None:
     e = np.empty(0)
     out = scalar_features(e, e, None, 0.5)
-    assert out.shape == (len(SCALAR_NAMES),) == (7,)
+    assert out.shape == (len(SCALAR_NAMES),)
     assert out.dtype == np.float32
     assert not out.any()
 
@@ -179,6 +180,8 @@ def test_scalar_features_values() -> None:
         0.1,
         np.percentile(depth, 95) - np.percentile(depth, 5),
         2.0,
+        0.0,  # no polarity given
+        0.0,  # no velocity given
     ]
     assert out.shape == (len(SCALAR_NAMES),)
     assert out.dtype == np.float32
@@ -187,6 +190,12 @@ def test_scalar_features_values() -> None:
     bare = scalar_features(depth, amp, None, alpha)
     np.testing.assert_array_equal(bare[2:5], 0.0)
     np.testing.assert_array_equal(bare[[0, 1, 5, 6]], out[[0, 1, 5, 6]])
+    # polarity: the amplitude-weighted mean sign of the bright core; host eps from velocity
+    sign = np.where(amp > np.median(amp), -1.0, 1.0)
+    full = scalar_features(depth, amp, props, alpha, sign, 0.15)
+    core = amp >= 0.5 * np.percentile(amp, 95)
+    assert full[7] == pytest.approx(np.average(sign[core], weights=amp[core]), rel=1e-5)
+    assert full[8] == pytest.approx((C0_M_PER_NS / 0.15) ** 2, rel=1e-6)
 
 
 def test_scalar_features_zero_amplitude_is_floored() -> None:
@@ -246,7 +255,7 @@ def test_analyse_cloud_with_fake_classifier(m: int) -> None:
     sig, scalars = clf.calls[0]
     assert sig.shape == (20, m, m, m)
     assert scalars is not None
-    assert scalars.shape == (7,)
+    assert scalars.shape == (len(SCALAR_NAMES),)
     assert sig is an.signature
     assert scalars is an.scalars
     assert isinstance(an.prediction, FakePrediction)

@@ -233,6 +233,7 @@ def make_cloud(n: int, truth: bool = True) -> ScanCloud:
         r * 2,
         r + 0.5,
         np.arange(n, dtype=np.int64),
+        np.where(r % 3 == 0, -1, 1).astype(np.int8),
         (r % 2 == 0) if truth else None,
     )
 

@@ -193,3 +193,61 @@ def test_version_one_store_upgrades_to_the_analysis_keys(
         con.execute(
             "INSERT INTO analyses (id, survey_id, last_point_id, n_points) VALUES (2, 's2', 10, 5)"
         )
+
+
+def test_version_two_store_upgrades_with_point_polarity_zero(
+    db_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    shipped = available_migrations()
+    monkeypatch.setattr(runner, "available_migrations", lambda: shipped[:2])
+    with duckdb.connect(str(db_path)) as con:
+        assert migrate(con) == [1, 2]
+        con.execute("INSERT INTO ascans VALUES ('s1', 'c1', 7, 1.5, 0.2, 0.3, 0, 1, 1, 0, 2, 0.4)")
+        con.execute(
+            "INSERT INTO points (id, survey_id, cart, seq, rank, x_m, y_m, twt_ns, depth_m, "
+            "amplitude, zkey) VALUES (1, 's1', 'c1', 7, 0, 0.2, 0.3, 8, 0.4, 0.4, 11), "
+            "(2, 's1', 'c1', 7, 1, 0.2, 0.3, 9, 0.45, 0.1, 12)"
+        )
+    monkeypatch.undo()
+    with duckdb.connect(str(db_path)) as con:
+        assert migrate(con) == [m.version for m in shipped[2:]]
+        # the points stored before keep their values and get polarity 0 (unknown)
+        assert con.execute("SELECT id, amplitude, polarity FROM points ORDER BY id").fetchall() == [
+            (1, pytest.approx(0.4), 0),
+            (2, pytest.approx(0.1), 0),
+        ]
+        view = con.execute("SELECT point_id, t_s, polarity FROM v_points ORDER BY point_id")
+        assert view.fetchall() == [(1, 1.5, 0), (2, 1.5, 0)]
+        columns = [d[0] for d in con.execute("SELECT * FROM v_points").description]
+        assert columns == [
+            "survey_id",
+            "cart",
+            "seq",
+            "point_id",
+            "rank",
+            "x_m",
+            "y_m",
+            "depth_m",
+            "twt_ns",
+            "amplitude",
+            "t_s",
+            "polarity",
+        ]
+        # new points carry their sign; it cannot be null, and is 0 when an insert leaves it out
+        con.execute(
+            "INSERT INTO points (id, survey_id, cart, seq, rank, x_m, y_m, twt_ns, depth_m, "
+            "amplitude, zkey, polarity) VALUES (3, 's1', 'c1', 7, 2, 0, 0, 10, 0.5, 0.05, 13, -1)"
+        )
+        con.execute(
+            "INSERT INTO points (id, survey_id, cart, seq, rank, x_m, y_m, twt_ns, depth_m, "
+            "amplitude, zkey) VALUES (4, 's1', 'c1', 7, 2, 0, 0, 11, 0.55, 0.05, 14)"
+        )
+        got = con.execute("SELECT point_id, polarity FROM v_points WHERE point_id > 2 ORDER BY 1")
+        assert got.fetchall() == [(3, -1), (4, 0)]
+        with pytest.raises(duckdb.ConstraintException, match="NOT NULL"):
+            con.execute(
+                "INSERT INTO points (id, survey_id, cart, seq, rank, x_m, y_m, twt_ns, depth_m, "
+                "amplitude, zkey, polarity) VALUES (5, 's1', 'c1', 7, 2, 0, 0, 1, 0, 0, 0, NULL)"
+            )
+    with duckdb.connect(str(db_path)) as con:  # and so it is on disk
+        assert con.execute("SELECT count(*) FROM v_points WHERE polarity = 0").fetchone() == (3,)

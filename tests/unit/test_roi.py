@@ -387,8 +387,9 @@ def test_strict_singular_class_is_a_subset_of_the_grown_one() -> None:
 
 def test_find_roi_thins_large_rois_to_max_hull_points() -> None:
     xyz, amp, _, _ = _blob_in_clutter(5000, 2000, 14)
-    full = find_roi(*xyz.T, amp)
-    capped = find_roi(*xyz.T, amp, RoiConfig(max_hull_points=16))
+    fine = (0.05, 0.05, 0.025)  # many RoI voxels, so the cap bites
+    full = find_roi(*xyz.T, amp, RoiConfig(voxel_m=fine))
+    capped = find_roi(*xyz.T, amp, RoiConfig(voxel_m=fine, max_hull_points=16))
     np.testing.assert_array_equal(full.point_mask, capped.point_mask)
     assert full.roi_voxels.shape[0] > 16
     assert 0 < capped.volume_m3 < 10 * full.volume_m3

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scancloud.analysis import SCALAR_NAMES
 from scancloud.classifier import MATERIALS, SHAPES
 from scancloud.scene import Box, ObjectMaterial, Pipe, ShapeClass, Sphere
 from scancloud.shape_data import (
@@ -124,7 +125,7 @@ def test_tiny_dataset_layout(tiny: Dataset) -> None:
     assert tiny.partial.dtype == tiny.detected.dtype == bool
     np.testing.assert_array_equal(tiny.medium, 0)
     assert tiny.media == ("dry_sand",)
-    assert tiny.scalars.shape == (n, 7)
+    assert tiny.scalars.shape == (n, len(SCALAR_NAMES))
     assert tiny.scalars.dtype == np.float32
     assert set(tiny.signatures) == {3, 8}
     for m, sig in tiny.signatures.items():
