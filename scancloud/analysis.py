@@ -60,9 +60,9 @@ class AnalysisConfig:
     velocity_m_per_ns : float or None
         The survey's velocity; gives the host permittivity feature (0 when None), against which
         an object's reflection sign means a denser or lighter material.
-    signature_scope : {"roi", "cloud"}
-        Points the signature and properties describe: the RoI's (the paper) or the whole
-        cloud's (a cloud around one object, where the RoI keeps only the object's core).
+    signature_scope : {"roi", "core", "cloud"}
+        Points the signature describes: the RoI's (the paper), the RoI's bright core (the
+        hyperbolas' apexes, which trace the object's plan), or the whole cloud's.
     """
 
     roi: RoiConfig = field(default_factory=RoiConfig)
@@ -73,8 +73,10 @@ class AnalysisConfig:
     signature_scope: str = "roi"
 
     def __post_init__(self) -> None:
-        if self.signature_scope not in ("roi", "cloud"):
-            raise ValueError(f"signature_scope must be roi or cloud, got {self.signature_scope}")
+        if self.signature_scope not in ("roi", "core", "cloud"):
+            raise ValueError(
+                f"signature_scope must be roi, core or cloud, not {self.signature_scope}"
+            )
 
 
 @dataclass(frozen=True)
@@ -269,6 +271,17 @@ def scalar_features(
     return out
 
 
+def signature_points(roi: RoiResult, amplitude: np.ndarray, scope: str) -> np.ndarray:
+    """Mask of the points the signature, scalars and properties are taken from.
+
+    The RoI's points (scopes ``roi`` and ``core``; the core is chosen among them later), or
+    every point for ``cloud`` and for a RoI of fewer than :data:`MIN_SIGNATURE_POINTS`.
+    """
+    if scope != "cloud" and roi.n_roi_points >= MIN_SIGNATURE_POINTS:
+        return roi.point_mask
+    return np.ones(amplitude.size, bool)
+
+
 def analyse_cloud(
     x: npt.ArrayLike,
     y: npt.ArrayLike,
@@ -300,12 +313,14 @@ def analyse_cloud(
     cfg = config or AnalysisConfig()
     x, y, d, a = (np.asarray(v, np.float64) for v in (x, y, depth, amplitude))
     roi = find_roi(x, y, d, a, cfg.roi)
-    use_roi = cfg.signature_scope == "roi" and roi.n_roi_points >= MIN_SIGNATURE_POINTS
-    keep = roi.point_mask if use_roi else np.ones(x.size, bool)
+    keep = signature_points(roi, a, cfg.signature_scope)
     sx, sy, sd, sa = x[keep], y[keep], d[keep], a[keep]
     props = object_properties(sx, sy, sd, sa)
     if sx.size:
-        sig = signature(sx, sy, sd, cfg.m, max_points=cfg.max_points)
+        on = bright_core(sa) if cfg.signature_scope == "core" else np.ones(sx.size, bool)
+        if on.sum() < MIN_SIGNATURE_POINTS:
+            on[:] = True
+        sig = signature(sx[on], sy[on], sd[on], cfg.m, max_points=cfg.max_points)
     else:
         sig = np.zeros((20, cfg.m, cfg.m, cfg.m), np.float32)
     sp = None if polarity is None else np.asarray(polarity, np.float64)[keep]

@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from scancloud.classifier import MATERIALS, SHAPES, Classifier, ClassifierConfig, SignatureNet
+from scancloud.fisher import mirror_channels
 from scancloud.scene import ShapeClass
 from scancloud.shape_data import Dataset
 
@@ -33,9 +34,32 @@ class TrainConfig:
     lr: float = 2e-3
     weight_decay: float = 1e-4
     material_weight: float = 1.0
+    mirror: bool = True
     test_share: float = 0.2
     seed: int = 0
     net: ClassifierConfig = field(default_factory=ClassifierConfig)
+
+
+class Mirror:
+    """Random mirroring of signature batches along x and y (the survey plane's symmetries).
+
+    The scene distribution is symmetric under ``x -> -x`` and ``y -> -y``, so each sample is
+    mirrored along each of the two axes with probability 1/2
+    (:func:`scancloud.fisher.mirror_channels` says how the channels map). Depth is not
+    mirrored: the ground is not symmetric in it.
+    """
+
+    def __init__(self, device: torch.device) -> None:
+        maps = [mirror_channels(a) for a in (0, 1)]
+        self.perm = [torch.as_tensor(p, device=device) for p, _ in maps]
+        self.sign = [torch.as_tensor(s, device=device).view(1, -1, 1, 1, 1) for _, s in maps]
+
+    def __call__(self, x: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
+        for axis in (0, 1):
+            flip = (torch.rand(x.shape[0], generator=gen) < 0.5).to(x.device)
+            mirrored = (x[:, self.perm[axis]] * self.sign[axis]).flip(2 + axis)
+            x = torch.where(flip.view(-1, 1, 1, 1, 1), mirrored, x)
+        return x
 
 
 @dataclass
@@ -119,6 +143,7 @@ def train_classifier(
     ce_material = nn.CrossEntropyLoss(ignore_index=-1)
     gen = torch.Generator().manual_seed(cfg.seed)
     history = History()
+    mirror = Mirror(dev) if cfg.mirror else None
     for epoch in range(cfg.epochs):
         net.train()
         order = torch.as_tensor(train_idx)[torch.randperm(train_idx.size, generator=gen)]
@@ -127,7 +152,10 @@ def train_classifier(
             b = order[lo : lo + cfg.batch_size]
             if b.numel() < 2:
                 continue
-            shape_logits, material_logits = net(x[b].to(dev), s[b].to(dev))
+            xb = x[b].to(dev)
+            if mirror is not None:
+                xb = mirror(xb, gen)
+            shape_logits, material_logits = net(xb, s[b].to(dev))
             loss = ce_shape(shape_logits, ys[b].to(dev))
             tm = ym[b].to(dev)
             if (tm >= 0).any():

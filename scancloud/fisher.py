@@ -657,3 +657,42 @@ def signature(
         q = q[idx]
         w = None if w is None else w[idx]
     return fisher_vector(q, g, chunk, weights=w, l2=l2)
+
+
+def mirror_channels(axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """How the 20 channels map when the cloud is mirrored along one axis (0 x, 1 y, 2 depth).
+
+    Mirroring ``u -> -u`` on that axis reverses the grid along it and, per point, negates the
+    mean gradient's component on it: its ``max`` becomes minus the old ``min`` and its ``sum``
+    changes sign; the weight and sigma gradients (even in ``u``) are unchanged. The signed
+    square root and per-channel L2 norm commute with this. So the mirrored signature is
+    ``sign[:, None, None, None] * sig[perm]`` reversed along grid axis ``axis``.
+
+    Returns
+    -------
+    perm : numpy.ndarray
+        int64 (20,), source channel of each output channel.
+    sign : numpy.ndarray
+        float32 (20,), +1 or -1.
+    """
+    if axis not in (0, 1, 2):
+        raise ValueError(f"axis must be 0, 1 or 2, got {axis}")
+    names = list(FEATURE_NAMES)
+    c = "xyz"[axis]
+    perm = np.arange(N_FEATURES)
+    sign = np.ones(N_FEATURES, np.float32)
+    hi, lo, total = (
+        names.index(f"mu_max_{c}"),
+        names.index(f"mu_min_{c}"),
+        names.index(f"mu_sum_{c}"),
+    )
+    perm[hi], perm[lo] = lo, hi
+    sign[[hi, lo, total]] = -1.0
+    return perm, sign
+
+
+def mirror_signature(sig: np.ndarray, axis: int) -> np.ndarray:
+    """The signature of the mirrored cloud (see :func:`mirror_channels`); ``(..., 20, m, m, m)``."""
+    perm, sign = mirror_channels(axis)
+    out = np.take(sig, perm, axis=-4) * sign.reshape(20, 1, 1, 1)
+    return np.flip(out, axis=sig.ndim - 3 + axis).astype(sig.dtype)

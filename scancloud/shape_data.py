@@ -22,9 +22,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from scancloud.analysis import MIN_SIGNATURE_POINTS, AnalysisConfig, analyse_cloud
+from scancloud.analysis import AnalysisConfig, analyse_cloud
 from scancloud.clouds import ScanCloud, partial_path, survey_cloud
-from scancloud.fisher import signature
 from scancloud.labels import MATERIALS, SHAPES
 from scancloud.medium import DEFAULT_MEDIA
 from scancloud.scene import Box, BuriedObject, Pipe, Scene, ShapeClass, Sphere
@@ -202,17 +201,14 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
     an = analyse_cloud(
         cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, acfg, polarity=cloud.polarity
     )
-    use_roi = acfg.signature_scope == "roi" and an.roi.n_roi_points >= MIN_SIGNATURE_POINTS
-    roi_keep = an.roi.point_mask if use_roi else np.ones(len(cloud), bool)
-    sigs = {}
-    for m in cfg.ms:
-        if m == acfg.m:
-            sigs[m] = an.signature
-        elif roi_keep.any():
-            c = cloud.subset(roi_keep)
-            sigs[m] = signature(c.x_m, c.y_m, c.depth_m, m, max_points=acfg.max_points)
-        else:
-            sigs[m] = np.zeros((20, m, m, m), np.float32)
+    sigs = {
+        m: an.signature
+        if m == acfg.m
+        else analyse_cloud(
+            cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, replace(acfg, m=m)
+        ).signature
+        for m in cfg.ms
+    }
     n_obj = int(cloud.is_object.sum()) if cloud.is_object is not None else 0
     azimuth = math.nan
     if shape is ShapeClass.PIPE:

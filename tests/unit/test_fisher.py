@@ -15,6 +15,7 @@ from scancloud.fisher import (
     fisher_features,
     fisher_vector,
     grid_gaussians,
+    mirror_signature,
     normalise_cloud,
     normalise_features,
     signature,
@@ -358,3 +359,17 @@ def test_memory_is_bounded_by_the_chunk_not_the_cloud() -> None:
         tracemalloc.stop()
     # a dense (n, K, 3) float64 intermediate would be 6000 * 1331 * 24 bytes = 183 MiB
     assert peak < 48 * 2**20
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_mirroring_the_cloud_mirrors_the_signature(axis: int) -> None:
+    rng = np.random.default_rng(axis)
+    pts = rng.normal(size=(400, 3)) * [1.0, 0.5, 0.2] + [0.3, -0.1, 0.8]
+    flipped = pts.copy()
+    flipped[:, axis] *= -1
+    a = signature(*pts.T, 5, max_points=None)
+    b = signature(*flipped.T, 5, max_points=None)
+    np.testing.assert_allclose(mirror_signature(a, axis), b, atol=1e-6)
+    np.testing.assert_array_equal(mirror_signature(mirror_signature(a, axis), axis), a)
+    batch = np.stack([a, a])
+    np.testing.assert_array_equal(mirror_signature(batch, axis)[1], mirror_signature(a, axis))
