@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from scancloud.fisher import mirror_signature
 from scancloud.labels import MATERIALS, SHAPES
 from scancloud.scene import ShapeClass
 
@@ -52,8 +53,8 @@ class ClassifierConfig:
     m: int = 8
     in_channels: int = 20
     n_scalars: int = 0
-    width: int = 24
-    hidden: int = 128
+    width: int = 12
+    hidden: int = 64
     dropout: float = 0.3
 
     def __post_init__(self) -> None:
@@ -166,9 +167,12 @@ def shape_confidence(probs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class Classifier:
     """A trained :class:`SignatureNet` in evaluation mode, for one cloud or a batch."""
 
-    def __init__(self, net: SignatureNet, device: str | torch.device = "cpu") -> None:
+    def __init__(
+        self, net: SignatureNet, device: str | torch.device = "cpu", mirror_average: bool = True
+    ) -> None:
         self.net = net.to(device).eval()
         self.device = torch.device(device)
+        self.mirror_average = mirror_average
 
     @property
     def config(self) -> ClassifierConfig:
@@ -178,14 +182,27 @@ class Classifier:
     def probabilities(
         self, signatures: np.ndarray, scalars: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Shape and material probabilities, (batch, len(SHAPES)) and (batch, len(MATERIALS))."""
-        x = torch.as_tensor(np.asarray(signatures, np.float32), device=self.device)
-        s = None if scalars is None else torch.as_tensor(np.asarray(scalars, np.float32))
-        shape_logits, material_logits = self.net(x, None if s is None else s.to(self.device))
-        return (
-            torch.softmax(shape_logits, 1).cpu().numpy().astype(np.float64),
-            torch.softmax(material_logits, 1).cpu().numpy().astype(np.float64),
-        )
+        """Shape and material probabilities, (batch, len(SHAPES)) and (batch, len(MATERIALS)).
+
+        With ``mirror_average`` (the default) they are the mean over the signature and its
+        mirrors along x, y and both (:func:`scancloud.fisher.mirror_signature`): the
+        symmetries the network was trained with, averaged out at inference.
+        """
+        sig = np.asarray(signatures, np.float32)
+        views = [sig]
+        if self.mirror_average:
+            mx = mirror_signature(sig, 0)
+            views += [mx, mirror_signature(sig, 1), mirror_signature(mx, 1)]
+        x = torch.as_tensor(np.concatenate(views), device=self.device)
+        s = None
+        if scalars is not None:
+            s = torch.as_tensor(np.tile(np.asarray(scalars, np.float32), (len(views), 1)))
+            s = s.to(self.device)
+        shape_logits, material_logits = self.net(x, s)
+        n = sig.shape[0]
+        ps = torch.softmax(shape_logits, 1).view(len(views), n, -1).mean(0)
+        pm = torch.softmax(material_logits, 1).view(len(views), n, -1).mean(0)
+        return ps.cpu().numpy().astype(np.float64), pm.cpu().numpy().astype(np.float64)
 
     def predict(self, signature: np.ndarray, scalars: np.ndarray | None = None) -> Prediction:
         """Classify one signature ``(C, m, m, m)`` (with its scalar features)."""

@@ -1,6 +1,7 @@
 """Tests of scancloud.analysis: gain correction, bright core, object geometry, the analysis."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -268,8 +269,12 @@ def test_analyse_cloud_with_fake_classifier(m: int) -> None:
     assert an.properties == props
     assert props is not None
     assert props.centre_m == pytest.approx((1.0, 1.0), abs=0.02)
+    core = bright_core(a[keep])  # the default scope: the signature of the RoI's bright core
+    sx, sy, sd = x[keep][core], y[keep][core], d[keep][core]
+    np.testing.assert_array_equal(an.signature, signature(sx, sy, sd, m, max_points=cfg.max_points))
+    roi_scope = analyse_cloud(x, y, d, a, replace(cfg, signature_scope="roi"))
     np.testing.assert_array_equal(
-        an.signature, signature(x[keep], y[keep], d[keep], m, max_points=cfg.max_points)
+        roi_scope.signature, signature(x[keep], y[keep], d[keep], m, max_points=cfg.max_points)
     )
     np.testing.assert_array_equal(an.scalars, scalar_features(d[keep], a[keep], props, 0.5))
 
