@@ -250,10 +250,10 @@ def validate_sim(
 
 @app.command("train-classifier")
 def train_classifier(
-    per_cell: Annotated[int, typer.Option(help="scenes per (medium, shape)")] = 40,
-    ms: Annotated[str, typer.Option(help="grid sides to train, comma separated")] = "3,5,8",
+    per_cell: Annotated[int, typer.Option(help="scenes per (medium, shape)")] = 200,
+    ms: Annotated[str, typer.Option(help="grid sides to train, comma separated")] = "3,4,5,8,11",
     m: Annotated[int, typer.Option(help="grid side of the saved checkpoint")] = 8,
-    epochs: Annotated[int, typer.Option(help="training epochs per grid side")] = 25,
+    epochs: Annotated[int, typer.Option(help="training epochs per grid side")] = 30,
     workers: Annotated[int, typer.Option(help="processes simulating the clouds")] = 2,
     seed: Annotated[int, typer.Option(help="seed of the data and the training")] = 1,
     checkpoint: Annotated[Path, typer.Option(help="checkpoint to write")] = Path(

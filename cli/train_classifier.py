@@ -127,7 +127,8 @@ def run_training(
             data.save(str(data_path))
     train_cfg = TrainConfig(epochs=epochs, seed=seed)
     evals: dict[int, Evaluation] = {}
-    for m in data_cfg.ms:
+    # the checkpoint's grid side first, then the others: the report is rewritten after each
+    for m in (main_m, *(k for k in data_cfg.ms if k != main_m)):
         with Progress(console=console) as bar:
             task = bar.add_task(f"training m = {m}", total=epochs)
 
@@ -150,12 +151,12 @@ def run_training(
                     "evaluation": dataclasses.asdict(evals[m]),
                 },
             )
-    seconds = time.perf_counter() - started
-    report.parent.mkdir(parents=True, exist_ok=True)
-    report.write_text(report_markdown(command, data_cfg, train_cfg, evals, main_m, seconds))
-    report.with_suffix(".json").write_text(
-        json.dumps({str(m): dataclasses.asdict(e) for m, e in evals.items()}, indent=1)
-    )
+        seconds = time.perf_counter() - started
+        report.parent.mkdir(parents=True, exist_ok=True)
+        report.write_text(report_markdown(command, data_cfg, train_cfg, evals, main_m, seconds))
+        report.with_suffix(".json").write_text(
+            json.dumps({str(k): dataclasses.asdict(e) for k, e in evals.items()}, indent=1)
+        )
     ev = evals[main_m]
     table = Table(title=f"held-out figures, m = {main_m}")
     for col in ("medium", "shape acc.", "detected", "material acc.", "RoI recall", "RoI prec."):
