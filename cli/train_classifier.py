@@ -73,7 +73,8 @@ def report_markdown(
         f"{_pct(ev.accuracy_partial)}",
         f"- material accuracy (detected objects): {_pct(ev.material_accuracy)} over "
         f"{', '.join(MATERIAL_NAMES)}",
-        f"- median depth error (object's top): {_pct(ev.depth_rel_err_median)}",
+        f"- median depth error (object's top): {_pct(ev.depth_rel_err_median)}; by medium: "
+        + ", ".join(f"{k} {_pct(v)}" for k, v in ev.depth_rel_err_by_medium.items()),
         f"- median straight-pipe orientation error: {ev.pipe_azimuth_err_median_deg:.1f} deg",
         "",
         "Confusion (full coverage; rows true, columns predicted):",

@@ -190,6 +190,7 @@ class Evaluation:
     material_by_medium: dict[str, float]
     confusion: list[list[int]]
     depth_rel_err_median: float
+    depth_rel_err_by_medium: dict[str, float]
     pipe_azimuth_err_median_deg: float
     roi_by_medium: dict[str, dict[str, float]]
     n_test: int
@@ -245,6 +246,12 @@ def evaluate(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> Evaluat
         material_by_medium={n: _rate(has_obj & (med == k), m_ok) for k, n in enumerate(data.media)},
         confusion=conf.tolist(),
         depth_rel_err_median=float(np.median(rel[depth_ok])) if depth_ok.any() else math.nan,
+        depth_rel_err_by_medium={
+            n: float(np.median(rel[depth_ok & (med == k)]))
+            if (depth_ok & (med == k)).any()
+            else math.nan
+            for k, n in enumerate(data.media)
+        },
         pipe_azimuth_err_median_deg=float(np.median(az[pipe])) if pipe.any() else math.nan,
         roi_by_medium=roi,
         n_test=int(idx.size),

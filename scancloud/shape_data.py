@@ -108,7 +108,8 @@ class Dataset:
         """Write to one ``.npz``."""
         cols = {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray)}
         cols |= {f"signature_{m}": s for m, s in self.signatures.items()}
-        np.savez_compressed(path, media=np.array(self.media), **cols)
+        with open(path, "wb") as f:  # a file object: numpy adds no ".npz" to the name
+            np.savez_compressed(f, media=np.array(self.media), **cols)
 
     @classmethod
     def load(cls, path: str) -> Dataset:

@@ -55,6 +55,8 @@ def test_up_once_streams_a_survey_and_summarises(tmp_path: Path) -> None:
     stored = int(text.split("A-scans ingested : ")[1].split(" of ")[0].replace(",", ""))
     assert stored == sent > 1000
     assert "SQL" in text and "/docs" in text
+    # the roi worker analysed the survey with the shipped classifier checkpoint
+    assert "RoI analyses" in text and "the latest over" in text, text
     con = duckdb.connect(str(data / "scancloud.duckdb"), read_only=True)
     assert con.execute("SELECT count(*) FROM ascans WHERE survey_id = 'upsurvey'").fetchall() == [
         (sent,)
