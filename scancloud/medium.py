@@ -434,6 +434,39 @@ class Medium:
         sigma = np.array([x.sigma_s_per_m for x in self.layers], dtype=np.float64)
         return Interfaces(np.cumsum(thickness), eps[:-1], eps[1:], sigma)
 
+    def depth_from_host_depth(self, depth_m: FloatOrArray) -> FloatOrArray:
+        """True depth of a reflector whose depth was converted with the host's velocity alone.
+
+        Parameters
+        ----------
+        depth_m : float or ndarray of float64
+            ``v_host t / 2`` for a normal-incidence two-way time ``t`` (what the ingest stores
+            when a survey declares one velocity), m.
+
+        Returns
+        -------
+        float or ndarray of float64, shape of ``depth_m``
+            The depth after crossing the layers at their own velocities, m: unchanged for a
+            homogeneous medium; inside layer ``i`` the remaining time at that layer's velocity.
+
+        Examples
+        --------
+        >>> m = Medium("x", 9.0, 0.0, 0.0, layers=(Layer("a", 0.1, 4.0, 0.0),))
+        >>> round(float(m.depth_from_host_depth(0.1 * 2 / 3 + 0.2)), 6)  # 0.1 m at v = c0 / 2
+        0.3
+        """
+        if not self.layers:
+            return depth_m
+        t = 2.0 * np.asarray(depth_m, np.float64) / self.velocity_m_per_ns
+        out = np.zeros_like(t)
+        left = t.copy()
+        for layer in self.layers:
+            dt = np.minimum(left, layer.two_way_time_ns)
+            out += 0.5 * dt * layer.velocity_m_per_ns
+            left -= dt
+        out += 0.5 * left * self.velocity_m_per_ns
+        return float(out) if np.ndim(depth_m) == 0 else out
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-compatible dict: the surface as its value, layers as a list of dicts, the soil
         as a dict or None; see :meth:`from_dict`."""

@@ -193,3 +193,23 @@ def test_roughness_coherent_loss() -> None:
 
 def test_doctests() -> None:
     assert doctest.testmod(scancloud.medium).failed == 0
+
+
+def test_depth_from_host_depth_through_layers() -> None:
+    from scancloud.medium import DEFAULT_MEDIA, Layer, Medium
+
+    m = Medium("x", 9.0, 0.0, 0.0, layers=(Layer("a", 0.1, 4.0, 0.0), Layer("b", 0.2, 6.25, 0.0)))
+    v = m.velocity_m_per_ns
+    t_a, t_b = m.layers[0].two_way_time_ns, m.layers[1].two_way_time_ns
+    # a reflector inside the first layer, at its bottom, inside the second, in the host
+    for t, true in [
+        (0.5 * t_a, 0.05),
+        (t_a, 0.1),
+        (t_a + 0.5 * t_b, 0.2),
+        (t_a + t_b + 2 * 0.4 / v, 0.7),
+    ]:
+        assert m.depth_from_host_depth(v * t / 2) == pytest.approx(true, rel=1e-12)
+    arr = m.depth_from_host_depth(np.array([v * t_a / 2, 0.0]))
+    np.testing.assert_allclose(arr, [0.1, 0.0], atol=1e-12)
+    # a homogeneous medium leaves depths as they are
+    assert DEFAULT_MEDIA["dry_sand"].depth_from_host_depth(0.37) == 0.37
