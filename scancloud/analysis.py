@@ -11,14 +11,15 @@ probabilities and ``r_sc``. This module needs no torch: the classifier is passed
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from scancloud.fisher import signature
-from scancloud.medium import C0_M_PER_NS
+from scancloud.medium import C0_M_PER_NS, Medium
+from scancloud.migration import MigrationConfig, focus_points
 from scancloud.reflectors import SPREADING_REF_M
 from scancloud.roi import RoiConfig, RoiResult, find_roi
 
@@ -34,12 +35,25 @@ SCALAR_NAMES: tuple[str, ...] = (
     "log10_points",
     "core_polarity",
     "host_eps_r",
+    "focus_major_m",
+    "focus_minor_m",
+    "focus_fill",
+    "top_polarity",
+    "arm_h1",
+    "arm_h2",
+    "arm_h3",
+    "arm_h4",
 )
 """The scalar features joined to the signature, in order (:func:`scalar_features`)."""
 BRIGHT_SHARE = 0.5
 """Points at least this share of the RoI's 95th-percentile amplitude make its bright core."""
 MIN_SIGNATURE_POINTS = 8
 """Fewer RoI points than this: the signature is taken over the whole cloud."""
+TOP_WINDOW_M = 0.04
+"""Core points within this of the core's top depth give ``top_polarity`` (the first echo's sign,
+before a dielectric object's opposite far-side echo)."""
+SCOPES = ("focus", "core", "roi", "cloud")
+"""What the signature may describe (:attr:`AnalysisConfig.signature_scope`)."""
 
 
 @dataclass(frozen=True)
@@ -60,12 +74,27 @@ class AnalysisConfig:
     velocity_m_per_ns : float or None
         The survey's velocity; gives the host permittivity feature (0 when None), against which
         an object's reflection sign means a denser or lighter material.
-    signature_scope : {"roi", "core", "cloud"}
-        Points the signature describes: the RoI's (the paper), the RoI's bright core (the
-        hyperbolas' apexes, which trace the object's plan), or the whole cloud's. The default
-        ``core``: on 1,120 simulated clouds (m = 5, same training) held-out shape accuracy was
-        60 % from the core against 47 % from the whole RoI, whose hyperbola flanks blur the
-        plan; the RoI itself still gives the box, volume and ``r_roi``.
+    signature_scope : {"focus", "core", "roi", "cloud"}
+        Points the signature describes: the RoI migrated and focused
+        (:func:`scancloud.migration.focus_points`: the object's plan, weighted by focus), the
+        RoI's bright core (the hyperbolas' apex region), the RoI's points (the paper), or the
+        whole cloud's. The default ``focus``: on the same 5,600 simulated clouds (m = 8, 30
+        epochs, seed 1) held-out full-coverage shape accuracy was 87.1 % from the focused
+        plan against 81.6 % from the core (and, on 1,120 clouds at m = 5, 60 % from the core
+        against 47 % from the whole RoI, whose hyperbola flanks blur the plan). The RoI
+        itself still gives the box, volume and ``r_roi``; a RoI that focuses to fewer than
+        :data:`MIN_SIGNATURE_POINTS` cells falls back to its core.
+    medium : Medium or None
+        The survey's medium: its layers turn the object's depth (converted by the ingest
+        with the host velocity alone) into the depth through the layers
+        (:meth:`scancloud.medium.Medium.depth_from_host_depth`). None: no correction.
+    rotate_plan : bool
+        Describe the focused cells in their principal frame (:func:`principal_plan`), so that
+        the signature does not depend on the object's azimuth. On 2,800 clouds (m = 8, 20
+        epochs) it raised held-out accuracy from 80.5 % to 81.5 % (full coverage) and from
+        65.3 % to 70.1 % (partial coverage).
+    migration : MigrationConfig
+        Grid, aperture and focus threshold of the ``focus`` scope and the focus features.
     """
 
     roi: RoiConfig = field(default_factory=RoiConfig)
@@ -73,12 +102,15 @@ class AnalysisConfig:
     max_points: int = 4096
     attenuation_np_per_m: float = 0.0
     velocity_m_per_ns: float | None = None
-    signature_scope: str = "core"
+    signature_scope: str = "focus"
+    medium: Medium | None = None
+    rotate_plan: bool = True
+    migration: MigrationConfig = field(default_factory=MigrationConfig)
 
     def __post_init__(self) -> None:
-        if self.signature_scope not in ("roi", "core", "cloud"):
+        if self.signature_scope not in SCOPES:
             raise ValueError(
-                f"signature_scope must be roi, core or cloud, not {self.signature_scope}"
+                f"signature_scope must be one of {', '.join(SCOPES)}, not {self.signature_scope}"
             )
 
 
@@ -145,6 +177,9 @@ class CloudAnalysis:
         float32 (len(SCALAR_NAMES),).
     prediction : object or None
         The classifier's :class:`~scancloud.classifier.Prediction`; None without a classifier.
+    described : numpy.ndarray
+        float64 (k, 4): the points the signature describes and their weights, ``(x, y,
+        depth, w)`` (:func:`described_signature` gives the signature of another grid side).
     """
 
     roi: RoiResult
@@ -152,6 +187,7 @@ class CloudAnalysis:
     signature: np.ndarray
     scalars: np.ndarray
     prediction: Any = None
+    described: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
     @property
     def r_sc(self) -> float:
@@ -241,6 +277,90 @@ def object_properties(
     )
 
 
+def principal_plan(xy: FloatArray, weights: FloatArray) -> FloatArray:
+    """Plan coordinates in the weighted principal frame: ``(along, across)`` the major axis.
+
+    Parameters
+    ----------
+    xy : ndarray of float64, shape (k, 2)
+        Plan positions, m.
+    weights : ndarray of float64, shape (k,)
+        Positive weights.
+
+    Returns
+    -------
+    ndarray of float64, shape (k, 2)
+        Positions about the weighted centroid, rotated so the first column runs along the
+        largest eigenvector of the weighted covariance (the sign of each axis is the
+        eigen-solver's, which the classifier's mirror symmetry makes immaterial).
+    """
+    c = xy - np.average(xy, axis=0, weights=weights)
+    _, evecs = np.linalg.eigh((c.T * weights) @ c / weights.sum())
+    return c @ evecs[:, ::-1]
+
+
+ARM_MIN_RADIUS_M = 0.15
+"""Focused cells nearer than this to the focus peak do not count in :func:`arm_harmonics`."""
+
+
+def arm_harmonics(points: FloatArray, weights: FloatArray) -> tuple[float, ...]:
+    """Angular harmonics of the focused plan about its peak: how many arms, at what angles.
+
+    Parameters
+    ----------
+    points : ndarray of float64, shape (k, 3)
+        Focused cells' ``(x, y, depth)``.
+    weights : ndarray of float64, shape (k,)
+        Their focus; the peak (largest weight) is the centre, where a T, L or X's arms meet.
+
+    Returns
+    -------
+    tuple of 4 floats
+        ``|sum_j w_j exp(i n theta_j)| / sum_j w_j`` for ``n = 1..4`` over the cells at least
+        :data:`ARM_MIN_RADIUS_M` from the peak (``theta`` their azimuth about it). Invariant
+        to rotation. Arms of equal weight give: a straight pipe through the peak (0, 1, 0, 1),
+        an L (0.71, 0, 0.71, 1), a T (0.33, 0.33, 0.33, 1), an X (0, 0, 0, 1). Zeros when no
+        cell is far enough.
+    """
+    if points.shape[0] == 0:
+        return (0.0,) * 4
+    d = points[:, :2] - points[int(np.argmax(weights)), :2]
+    far = np.hypot(d[:, 0], d[:, 1]) >= ARM_MIN_RADIUS_M
+    if not far.any():
+        return (0.0,) * 4
+    theta, w = np.arctan2(d[far, 1], d[far, 0]), weights[far]
+    n = np.arange(1, 5)[:, None]
+    h = np.abs((w * np.exp(1j * n * theta)).sum(axis=1)) / w.sum()
+    return tuple(float(v) for v in h)
+
+
+def focus_shape(points: FloatArray, weights: FloatArray, cell_m: float) -> tuple[float, ...]:
+    """Plan extents and fill of the focused cells of :func:`scancloud.migration.focus_points`.
+
+    Parameters
+    ----------
+    points : ndarray of float64, shape (k, 3)
+        Focused cells' ``(x, y, depth)``.
+    weights : ndarray of float64, shape (k,)
+        Their focused amplitude.
+    cell_m : float
+        Plan cell side, m.
+
+    Returns
+    -------
+    major, minor, fill : float
+        5-95 percentile extents along and across the weighted principal axis (m), and the
+        cells' area over the rectangle those extents span (near 1 for a straight pipe, lower
+        for the arms of a T, L or X). Zeros without cells.
+    """
+    if points.shape[0] == 0:
+        return 0.0, 0.0, 0.0
+    along, across = principal_plan(points[:, :2], weights).T
+    spread = lambda v: float(np.percentile(v, 95) - np.percentile(v, 5)) + cell_m  # noqa: E731
+    major, minor = spread(along), spread(across)
+    return major, minor, float(points.shape[0] * cell_m**2 / (major * minor))
+
+
 def scalar_features(
     depth: FloatArray,
     amplitude: FloatArray,
@@ -248,13 +368,17 @@ def scalar_features(
     attenuation_np_per_m: float,
     polarity: FloatArray | None = None,
     velocity_m_per_ns: float | None = None,
+    focus: tuple[float, ...] = (0.0,) * 7,
 ) -> np.ndarray:
     """The scalar features of :data:`SCALAR_NAMES` for the signature's points.
 
     Gain-corrected amplitude levels (:func:`gain_corrected`) carry the material's contrast;
-    the core's amplitude-weighted mean polarity its sign (denser or lighter than the host,
-    whose permittivity follows from the velocity); depth, extents and the points' count carry
-    size and coverage. Float32 (len(SCALAR_NAMES),); zeros for an empty set.
+    the core's amplitude-weighted mean polarity, and that of its top (:data:`TOP_WINDOW_M`),
+    its sign (denser or lighter than the host, whose permittivity follows from the velocity);
+    depth, extents and the points' count carry size and coverage; ``focus``
+    (:func:`focus_shape`, then :func:`arm_harmonics`) the migrated plan's extents, fill and
+    arms. Float32
+    (len(SCALAR_NAMES),); zeros for an empty set.
     """
     out = np.zeros(len(SCALAR_NAMES), np.float32)
     if depth.size == 0:
@@ -269,8 +393,12 @@ def scalar_features(
     if polarity is not None:
         core = bright_core(amplitude)
         out[7] = float(np.average(polarity[core], weights=amplitude[core] + 1e-12))
+        top = core & (depth <= np.percentile(depth[core], 5) + TOP_WINDOW_M)
+        out[12] = float(np.average(polarity[top], weights=amplitude[top] + 1e-12))
     if velocity_m_per_ns:
         out[8] = (C0_M_PER_NS / velocity_m_per_ns) ** 2
+    out[9:12] = focus[:3]
+    out[13:17] = focus[3:7]
     return out
 
 
@@ -283,6 +411,19 @@ def signature_points(roi: RoiResult, amplitude: np.ndarray, scope: str) -> np.nd
     if scope != "cloud" and roi.n_roi_points >= MIN_SIGNATURE_POINTS:
         return roi.point_mask
     return np.ones(amplitude.size, bool)
+
+
+def described_signature(described: FloatArray, m: int, max_points: int | None) -> np.ndarray:
+    """The signature of :attr:`CloudAnalysis.described` for grid side ``m``.
+
+    Unit weights (the RoI's and core's points) give the unweighted 3DmFV; a set without
+    points gives zeros, float32 (20, m, m, m).
+    """
+    if described.shape[0] == 0:
+        return np.zeros((20, m, m, m), np.float32)
+    x, y, z, w = described.T
+    weights = None if np.all(w == 1.0) else w
+    return signature(x, y, z, m, weights, max_points=max_points)
 
 
 def analyse_cloud(
@@ -319,14 +460,25 @@ def analyse_cloud(
     keep = signature_points(roi, a, cfg.signature_scope)
     sx, sy, sd, sa = x[keep], y[keep], d[keep], a[keep]
     props = object_properties(sx, sy, sd, sa)
-    if sx.size:
-        on = bright_core(sa) if cfg.signature_scope == "core" else np.ones(sx.size, bool)
+    if props is not None and cfg.medium is not None and cfg.medium.layers:
+        props = replace(props, depth_m=float(cfg.medium.depth_from_host_depth(props.depth_m)))
+    fp, fw = focus_points(sx, sy, sd, sa, cfg.migration)
+    focused = roi.n_roi_points >= MIN_SIGNATURE_POINTS <= fp.shape[0]
+    if cfg.signature_scope == "focus" and focused:
+        px, py = (principal_plan(fp[:, :2], fw) if cfg.rotate_plan else fp[:, :2]).T
+        described = np.stack([px, py, fp[:, 2], fw], axis=1)
+    elif sx.size:
+        on = bright_core(sa) if cfg.signature_scope in ("core", "focus") else np.ones(sx.size, bool)
         if on.sum() < MIN_SIGNATURE_POINTS:
             on[:] = True
-        sig = signature(sx[on], sy[on], sd[on], cfg.m, max_points=cfg.max_points)
+        described = np.stack([sx[on], sy[on], sd[on], np.ones(int(on.sum()))], axis=1)
     else:
-        sig = np.zeros((20, cfg.m, cfg.m, cfg.m), np.float32)
+        described = np.zeros((0, 4))
+    sig = described_signature(described, cfg.m, cfg.max_points)
     sp = None if polarity is None else np.asarray(polarity, np.float64)[keep]
-    scalars = scalar_features(sd, sa, props, cfg.attenuation_np_per_m, sp, cfg.velocity_m_per_ns)
+    focus = (*focus_shape(fp, fw, cfg.migration.cell_m), *arm_harmonics(fp, fw))
+    scalars = scalar_features(
+        sd, sa, props, cfg.attenuation_np_per_m, sp, cfg.velocity_m_per_ns, focus
+    )
     prediction = None if classifier is None else classifier.predict(sig, scalars)
-    return CloudAnalysis(roi, props, sig, scalars, prediction)
+    return CloudAnalysis(roi, props, sig, scalars, prediction, described)

@@ -55,7 +55,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 import scancloud
 from clients.rest import ApiError, ScanCloudClient
 from scancloud.analysis import AnalysisConfig, CloudAnalysis, analyse_cloud
-from scancloud.medium import medium_by_name
+from scancloud.medium import Medium, medium_by_name
+from scancloud.migration import MigrationConfig
 from scancloud.rewards import RewardWeights, combine_rewards
 from scancloud.roi import RoiConfig
 from schemas.api import MAX_LIST_ITEMS, AnalysisCreate, RewardIn, RewardPublic, RoiBox
@@ -170,9 +171,15 @@ def analysis_config(extra: dict[str, Any], m: int, max_points: int | None = None
     network's grid side; ``max_points`` overrides the checkpoint's.
     """
     saved = extra.get("analysis") if isinstance(extra.get("analysis"), dict) else {}
-    per_survey = {"attenuation_np_per_m", "velocity_m_per_ns"}
+    per_survey = {"attenuation_np_per_m", "velocity_m_per_ns", "medium"}
     names = {f.name for f in dataclasses.fields(AnalysisConfig)} - per_survey
-    kw: dict[str, Any] = {k: v for k, v in saved.items() if k in names and k != "roi"}
+    nested = {"roi", "migration"}
+    kw: dict[str, Any] = {k: v for k, v in saved.items() if k in names and k not in nested}
+    if isinstance(saved.get("migration"), dict):
+        mig_names = {f.name for f in dataclasses.fields(MigrationConfig)}
+        kw["migration"] = MigrationConfig(
+            **{k: v for k, v in saved["migration"].items() if k in mig_names}
+        )
     if isinstance(saved.get("roi"), dict):
         roi_names = {f.name for f in dataclasses.fields(RoiConfig)}
         kw["roi"] = RoiConfig(
@@ -255,7 +262,7 @@ class SurveyState:
     """What the worker knows of one survey (all of it rebuilt from the service on start)."""
 
     survey_id: str
-    attenuation_np_per_m: float
+    medium: Medium | None
     velocity_m_per_ns: float | None = None
     cloud: Cloud | None = None  # None: not in memory (nothing new since the last analysis)
     cursor: int | None = None  # the highest point id read
@@ -270,6 +277,11 @@ class SurveyState:
     @property
     def max_id(self) -> int:
         return self.last_point_id if self.cloud is None else self.cloud.max_id
+
+    @property
+    def attenuation_np_per_m(self) -> float:
+        """The medium's attenuation, undone in the amplitude features; 0 without a medium."""
+        return 0.0 if self.medium is None else float(self.medium.attenuation_np_per_m)
 
 
 @dataclass(frozen=True)
@@ -446,18 +458,18 @@ class RoiWorker:
 
     # state from the service ---------------------------------------------------------------
 
-    def _attenuation(self, survey: Any) -> float:
+    def _medium(self, survey: Any) -> Medium | None:
         if not survey.medium:
-            return 0.0
+            return None
         try:
-            return float(medium_by_name(survey.medium).attenuation_np_per_m)
+            return medium_by_name(survey.medium)
         except ValueError:
             log.warning(
-                "survey %s: medium %r is not a known one; no attenuation correction",
+                "survey %s: medium %r is not a known one; no attenuation or layer correction",
                 survey.id,
                 survey.medium,
             )
-            return 0.0
+            return None
 
     def _rebuild(self, survey: Any) -> SurveyState:
         """The survey's state as the service has it: resume point, rewards, the cloud.
@@ -465,7 +477,7 @@ class RoiWorker:
         The cloud is read only when points came after the latest analysis (else it is read
         when they come), so a start over many finished surveys reads none of their points.
         """
-        state = SurveyState(survey.id, self._attenuation(survey), survey.velocity_m_per_ns)
+        state = SurveyState(survey.id, self._medium(survey), survey.velocity_m_per_ns)
         latest = self.api.latest_analysis(survey.id)
         state.last_point_id = 0 if latest is None else latest.last_point_id
         for cart in self._carts(survey.id):
@@ -579,6 +591,7 @@ class RoiWorker:
             self.config,
             attenuation_np_per_m=state.attenuation_np_per_m,
             velocity_m_per_ns=state.velocity_m_per_ns,
+            medium=state.medium,
         )
         result = analyse_cloud(x, y, depth, amp, config, self.classifier, polarity=polarity)
         analysed_s = time.perf_counter() - started

@@ -10,16 +10,22 @@ from scancloud.analysis import (
     BRIGHT_SHARE,
     MIN_SIGNATURE_POINTS,
     SCALAR_NAMES,
+    TOP_WINDOW_M,
     AnalysisConfig,
     ObjectProperties,
     analyse_cloud,
+    arm_harmonics,
     bright_core,
+    described_signature,
+    focus_shape,
     gain_corrected,
     object_properties,
+    principal_plan,
     scalar_features,
 )
 from scancloud.fisher import signature
 from scancloud.medium import C0_M_PER_NS
+from scancloud.migration import focus_points
 from scancloud.reflectors import SPREADING_REF_M
 
 
@@ -183,6 +189,14 @@ def test_scalar_features_values() -> None:
         2.0,
         0.0,  # no polarity given
         0.0,  # no velocity given
+        0.0,  # no focused cells given
+        0.0,
+        0.0,
+        0.0,  # no polarity, no top polarity
+        0.0,  # no arms
+        0.0,
+        0.0,
+        0.0,
     ]
     assert out.shape == (len(SCALAR_NAMES),)
     assert out.dtype == np.float32
@@ -197,6 +211,92 @@ def test_scalar_features_values() -> None:
     core = amp >= 0.5 * np.percentile(amp, 95)
     assert full[7] == pytest.approx(np.average(sign[core], weights=amp[core]), rel=1e-5)
     assert full[8] == pytest.approx((C0_M_PER_NS / 0.15) ** 2, rel=1e-6)
+    # top polarity: the core's points within TOP_WINDOW_M of its 5th-percentile depth
+    top = core & (depth <= np.percentile(depth[core], 5) + TOP_WINDOW_M)
+    assert 0 < top.sum() < core.sum()
+    assert full[12] == pytest.approx(np.average(sign[top], weights=amp[top]), rel=1e-5)
+    # the focused plan's extents, fill and arm harmonics are passed through
+    focus = scalar_features(depth, amp, props, alpha, focus=(1.5, 0.2, 0.7, 0.1, 0.2, 0.3, 0.4))
+    np.testing.assert_allclose(focus[9:12], [1.5, 0.2, 0.7], rtol=1e-6)
+    np.testing.assert_allclose(focus[13:17], [0.1, 0.2, 0.3, 0.4], rtol=1e-6)
+
+
+def _arms(azimuths: list[float], length: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    pts = [[0.0, 0.0, 0.5]]
+    for a in azimuths:
+        for r in np.linspace(0.2, length, 9):
+            pts.append([r * math.cos(a), r * math.sin(a), 0.5])
+    w = np.ones(len(pts))
+    w[0] = 2.0  # the junction is the peak
+    return np.array(pts), w
+
+
+@pytest.mark.parametrize(
+    ("azimuths", "expected"),
+    [
+        ([0.0, math.pi], (0.0, 1.0, 0.0, 1.0)),  # a straight pipe through the peak
+        ([0.4, 0.4 + math.pi / 2], (math.sqrt(0.5), 0.0, math.sqrt(0.5), 1.0)),  # an L
+        ([0.0, math.pi, math.pi / 2], (1 / 3, 1 / 3, 1 / 3, 1.0)),  # a T
+        ([0.3 + k * math.pi / 2 for k in range(4)], (0.0, 0.0, 0.0, 1.0)),  # an X
+    ],
+)
+def test_arm_harmonics_of_ideal_shapes(azimuths: list[float], expected: tuple) -> None:
+    pts, w = _arms(azimuths)
+    np.testing.assert_allclose(arm_harmonics(pts, w), expected, atol=1e-12)
+    # rotation invariant
+    c, s = math.cos(1.1), math.sin(1.1)
+    rot = pts @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+    np.testing.assert_allclose(arm_harmonics(rot, w), expected, atol=1e-12)
+
+
+def test_arm_harmonics_without_far_cells() -> None:
+    assert arm_harmonics(np.zeros((0, 3)), np.zeros(0)) == (0.0,) * 4
+    near = np.array([[0.0, 0.0, 0.5], [0.05, 0.0, 0.5]])
+    assert arm_harmonics(near, np.array([1.0, 0.5])) == (0.0,) * 4
+
+
+def test_principal_plan_rotates_a_line_onto_the_first_axis() -> None:
+    t = np.linspace(-1.0, 1.0, 21)
+    xy = np.stack([2.0 + 0.6 * t, 1.0 + 0.8 * t], axis=1)  # a line at atan2(0.8, 0.6)
+    got = principal_plan(xy, np.ones(t.size))
+    np.testing.assert_allclose(np.abs(got[:, 0]), np.abs(t), atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], 0.0, atol=1e-12)
+
+
+def test_focus_shape_of_a_straight_strip_fills_its_rectangle() -> None:
+    cell = 0.05
+    gx, gy = np.meshgrid(np.arange(40) * cell, np.arange(2) * cell, indexing="ij")
+    pts = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, 0.5)], axis=1)
+    major, minor, fill = focus_shape(pts, np.ones(gx.size), cell)
+    assert major > minor > 0
+    assert major == pytest.approx(np.percentile(gx, 95) - np.percentile(gx, 5) + cell)
+    assert fill == pytest.approx(80 * cell**2 / (major * minor))
+    # an L of the same cells' count spans a larger rectangle: a lower fill
+    lx = np.concatenate([np.arange(40) * cell, np.zeros(40)])
+    ly = np.concatenate([np.zeros(40), np.arange(1, 41) * cell])
+    lpts = np.stack([lx, ly, np.full(80, 0.5)], axis=1)
+    assert focus_shape(lpts, np.ones(80), cell)[2] < fill
+    assert focus_shape(np.zeros((0, 3)), np.zeros(0), cell) == (0.0, 0.0, 0.0)
+
+
+def test_layered_medium_corrects_the_object_depth() -> None:
+    from scancloud.medium import DEFAULT_MEDIA
+
+    pav = DEFAULT_MEDIA["pavement"]
+    host_depth = 0.5
+    true = pav.depth_from_host_depth(host_depth)
+    # the courses are faster than the host, so the true depth is larger
+    assert true > host_depth
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(0, 2, 200), rng.uniform(0, 2, 200)
+    d = np.full(200, host_depth) + rng.uniform(0, 0.05, 200)
+    a = np.exp(-((x - 1) ** 2 + (y - 1) ** 2))
+    plain = analyse_cloud(x, y, d, a, AnalysisConfig(m=3))
+    layered = analyse_cloud(x, y, d, a, AnalysisConfig(m=3, medium=pav))
+    assert plain.properties is not None and layered.properties is not None
+    assert layered.properties.depth_m == pytest.approx(
+        pav.depth_from_host_depth(plain.properties.depth_m), rel=1e-12
+    )
 
 
 def test_scalar_features_zero_amplitude_is_floored() -> None:
@@ -269,14 +369,33 @@ def test_analyse_cloud_with_fake_classifier(m: int) -> None:
     assert an.properties == props
     assert props is not None
     assert props.centre_m == pytest.approx((1.0, 1.0), abs=0.02)
-    core = bright_core(a[keep])  # the default scope: the signature of the RoI's bright core
+    # the default scope: the migrated RoI's focused cells, weighted by their focus
+    fp, fw = focus_points(x[keep], y[keep], d[keep], a[keep], cfg.migration)
+    assert fp.shape[0] >= MIN_SIGNATURE_POINTS
+    px, py = principal_plan(fp[:, :2], fw).T  # in the plan's principal frame
+    want = signature(px, py, fp[:, 2], m, fw, max_points=cfg.max_points)
+    np.testing.assert_array_equal(an.signature, want)
+    np.testing.assert_array_equal(an.described, np.column_stack([px, py, fp[:, 2], fw]))
+    unrotated = analyse_cloud(x, y, d, a, replace(cfg, rotate_plan=False))
+    np.testing.assert_array_equal(
+        unrotated.signature,
+        signature(fp[:, 0], fp[:, 1], fp[:, 2], m, fw, max_points=cfg.max_points),
+    )
+    np.testing.assert_array_equal(described_signature(an.described, m, cfg.max_points), want)
+    core_scope = analyse_cloud(x, y, d, a, replace(cfg, signature_scope="core"))
+    core = bright_core(a[keep])
     sx, sy, sd = x[keep][core], y[keep][core], d[keep][core]
-    np.testing.assert_array_equal(an.signature, signature(sx, sy, sd, m, max_points=cfg.max_points))
+    np.testing.assert_array_equal(
+        core_scope.signature, signature(sx, sy, sd, m, max_points=cfg.max_points)
+    )
     roi_scope = analyse_cloud(x, y, d, a, replace(cfg, signature_scope="roi"))
     np.testing.assert_array_equal(
         roi_scope.signature, signature(x[keep], y[keep], d[keep], m, max_points=cfg.max_points)
     )
-    np.testing.assert_array_equal(an.scalars, scalar_features(d[keep], a[keep], props, 0.5))
+    focus = (*focus_shape(fp, fw, cfg.migration.cell_m), *arm_harmonics(fp, fw))
+    np.testing.assert_array_equal(
+        an.scalars, scalar_features(d[keep], a[keep], props, 0.5, focus=focus)
+    )
 
 
 def test_analyse_cloud_tiny_cloud_uses_all_points() -> None:
