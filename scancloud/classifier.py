@@ -25,7 +25,7 @@ from scancloud.fisher import mirror_signature
 from scancloud.labels import MATERIALS, SHAPES
 from scancloud.scene import ShapeClass
 
-CHECKPOINT_FORMAT = 2
+CHECKPOINT_FORMAT = 3
 
 __all__ = ["MATERIALS", "SHAPES"]
 
@@ -93,9 +93,24 @@ class SignatureNet(nn.Module):
         layers.append(Inception3d(c, 2 * w))
         c = 6 * w
         self.trunk = nn.Sequential(*layers, nn.AdaptiveMaxPool3d(2 if side >= 2 else 1))
-        flat = c * (8 if side >= 2 else 1) + config.n_scalars
+        flat = c * (8 if side >= 2 else 1)
+        # the signature's features and the scalars each get their own layer before they meet,
+        # so that the few scalars are not swamped by the signature's hundreds of features
+        self.signature_fc = nn.Sequential(nn.Linear(flat, config.hidden), nn.ReLU())
+        joined = config.hidden
+        if config.n_scalars:
+            self.scalar_fc = nn.Sequential(
+                nn.Linear(config.n_scalars, config.hidden),
+                nn.ReLU(),
+                nn.Linear(config.hidden, config.hidden),
+                nn.ReLU(),
+            )
+            joined += config.hidden
         self.fc = nn.Sequential(
-            nn.Linear(flat, config.hidden), nn.ReLU(), nn.Dropout(config.dropout)
+            nn.Dropout(config.dropout),
+            nn.Linear(joined, config.hidden),
+            nn.ReLU(),
+            nn.Dropout(config.dropout),
         )
         self.shape_head = nn.Linear(config.hidden, len(SHAPES))
         self.material_head = nn.Linear(config.hidden, len(MATERIALS))
@@ -107,11 +122,12 @@ class SignatureNet(nn.Module):
         self, signature: torch.Tensor, scalars: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Shape and material logits, each (batch, classes)."""
-        h = self.trunk(signature).flatten(1)
+        h = self.signature_fc(self.trunk(signature).flatten(1))
         if self.config.n_scalars:
             if scalars is None:
                 raise ValueError(f"this network needs {self.config.n_scalars} scalar features")
-            h = torch.cat([h, (scalars - self.scalar_mean) / self.scalar_std], dim=1)
+            z = self.scalar_fc((scalars - self.scalar_mean) / self.scalar_std)
+            h = torch.cat([h, z], dim=1)
         h = self.fc(h)
         return self.shape_head(h), self.material_head(h)
 
