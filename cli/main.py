@@ -253,7 +253,10 @@ def train_classifier(
     per_cell: Annotated[int, typer.Option(help="scenes per (medium, shape)")] = 200,
     ms: Annotated[str, typer.Option(help="grid sides to train, comma separated")] = "3,4,5,8,11",
     m: Annotated[int, typer.Option(help="grid side of the saved checkpoint")] = 8,
-    epochs: Annotated[int, typer.Option(help="training epochs per grid side")] = 30,
+    epochs: Annotated[int, typer.Option(help="training epochs of the checkpoint's grid side")] = 30,
+    sweep_epochs: Annotated[
+        int | None, typer.Option(help="epochs of the other grid sides (default: --epochs)")
+    ] = None,
     workers: Annotated[int, typer.Option(help="processes simulating the clouds")] = 2,
     seed: Annotated[int, typer.Option(help="seed of the data and the training")] = 1,
     checkpoint: Annotated[Path, typer.Option(help="checkpoint to write")] = Path(
@@ -270,10 +273,22 @@ def train_classifier(
     sides = tuple(int(v) for v in _split(ms))
     command = (
         f"scancloud train-classifier --per-cell {per_cell} --ms {ms} --m {m} --epochs {epochs} "
-        f"--seed {seed}"
+        + (f"--sweep-epochs {sweep_epochs} " if sweep_epochs else "")
+        + f"--seed {seed}"
     )
     run_training(
-        console, checkpoint, report, per_cell, sides, m, epochs, workers, seed, data, command
+        console,
+        checkpoint,
+        report,
+        per_cell,
+        sides,
+        m,
+        epochs,
+        workers,
+        seed,
+        data,
+        command,
+        sweep_epochs,
     )
 
 

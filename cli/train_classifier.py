@@ -34,6 +34,7 @@ def report_markdown(
     evals: dict[int, Evaluation],
     main_m: int,
     seconds: float,
+    sweep_epochs: int | None = None,
 ) -> str:
     """The Markdown report of one run (the main grid side in detail, accuracy against m)."""
     ev = evals[main_m]
@@ -48,7 +49,12 @@ def report_markdown(
         f"partial path ({data_cfg.partial_fraction[0]:.0%}-{data_cfg.partial_fraction[1]:.0%} "
         f"of the lawnmower); lawnmower {data_cfg.line_spacing_m} m x {data_cfg.trace_spacing_m} "
         f"m; seed {data_cfg.seed}. Held-out split {train_cfg.test_share:.0%} stratified by "
-        f"(medium, shape): {ev.n_test} scenes never trained on. Epochs {train_cfg.epochs}.",
+        f"(medium, shape): {ev.n_test} scenes never trained on. Epochs {train_cfg.epochs}"
+        + (
+            f" (the other grid sides of the sweep: {sweep_epochs})."
+            if sweep_epochs and sweep_epochs != train_cfg.epochs
+            else "."
+        ),
         "",
         "Accuracy counts clouds with no object and objects that left at least 8 echo points;",
         "undetected objects are the detection rate's (trained as `none`).",
@@ -84,6 +90,16 @@ def report_markdown(
     ]
     for name, row in zip(names, ev.confusion, strict=True):
         lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
+    if ev.material_confusion:
+        lines += [
+            "",
+            "Material confusion (detected objects, all coverages; rows true, columns predicted):",
+            "",
+            "| | " + " | ".join(MATERIAL_NAMES) + " |",
+            "|---" * (len(MATERIAL_NAMES) + 1) + "|",
+        ]
+        for name, row in zip(MATERIAL_NAMES, ev.material_confusion, strict=True):
+            lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
     lines += ["", "## Accuracy against m (full coverage, held out)", "", "| m | accuracy |"]
     lines.append("|---|---|")
     for m in sorted(evals):
@@ -110,8 +126,13 @@ def run_training(
     seed: int,
     data_path: Path | None,
     command: str,
+    sweep_epochs: int | None = None,
 ) -> dict[int, Evaluation]:
-    """Make (or load) the data, train one network per m, evaluate, write report and checkpoint."""
+    """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
+
+    The checkpoint's grid side ``main_m`` trains for ``epochs``; the other sides of the
+    accuracy-against-m sweep for ``sweep_epochs`` (``epochs`` when None).
+    """
     started = time.perf_counter()
     if main_m not in ms:
         ms = (*ms, main_m)
@@ -127,16 +148,18 @@ def run_training(
         if data_path is not None:
             data.save(str(data_path))
     train_cfg = TrainConfig(epochs=epochs, seed=seed)
+    sweep_cfg = dataclasses.replace(train_cfg, epochs=sweep_epochs or epochs)
     evals: dict[int, Evaluation] = {}
     # the checkpoint's grid side first, then the others: the report is rewritten after each
     for m in (main_m, *(k for k in data_cfg.ms if k != main_m)):
+        cfg = train_cfg if m == main_m else sweep_cfg
         with Progress(console=console) as bar:
-            task = bar.add_task(f"training m = {m}", total=epochs)
+            task = bar.add_task(f"training m = {m}", total=cfg.epochs)
 
             def tick(epoch: int, loss: float, acc: float, bar=bar, task=task) -> None:
                 bar.update(task, completed=epoch)
 
-            clf, history, test_idx = train_classifier(data, m, train_cfg, tick)
+            clf, history, test_idx = train_classifier(data, m, cfg, tick)
         evals[m] = evaluate(clf, data, test_idx, m)
         console.print(f"m = {m}: held-out full-coverage accuracy {_pct(evals[m].accuracy_full)}")
         if m == main_m:
@@ -154,7 +177,9 @@ def run_training(
             )
         seconds = time.perf_counter() - started
         report.parent.mkdir(parents=True, exist_ok=True)
-        report.write_text(report_markdown(command, data_cfg, train_cfg, evals, main_m, seconds))
+        report.write_text(
+            report_markdown(command, data_cfg, train_cfg, evals, main_m, seconds, sweep_cfg.epochs)
+        )
         report.with_suffix(".json").write_text(
             json.dumps({str(k): dataclasses.asdict(e) for k, e in evals.items()}, indent=1)
         )

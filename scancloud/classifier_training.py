@@ -194,6 +194,7 @@ class Evaluation:
     pipe_azimuth_err_median_deg: float
     roi_by_medium: dict[str, dict[str, float]]
     n_test: int
+    material_confusion: list[list[int]] = field(default_factory=list)
 
 
 def _rate(mask: np.ndarray, ok: np.ndarray) -> float:
@@ -215,6 +216,8 @@ def evaluate(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> Evaluat
     np.add.at(conf, (true[full], pred[full]), 1)
     has_obj = (data.shape[idx] != NONE_INDEX) & data.detected[idx]
     m_ok = pred_m == material[idx]
+    m_conf = np.zeros((len(MATERIALS), len(MATERIALS)), int)
+    np.add.at(m_conf, (material[idx][has_obj], pred_m[has_obj]), 1)
     depth_ok = has_obj & np.isfinite(data.depth_est[idx])
     rel = np.abs(data.depth_est[idx] - data.depth_true[idx]) / data.depth_true[idx]
     pipe = has_obj & (data.shape[idx] == PIPE_INDEX) & np.isfinite(data.azimuth_est[idx])
@@ -255,6 +258,7 @@ def evaluate(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> Evaluat
         pipe_azimuth_err_median_deg=float(np.median(az[pipe])) if pipe.any() else math.nan,
         roi_by_medium=roi,
         n_test=int(idx.size),
+        material_confusion=m_conf.tolist(),
     )
 
 
