@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from scancloud.analysis import AnalysisConfig, analyse_cloud
+from scancloud.analysis import AnalysisConfig, analyse_cloud, described_signature
 from scancloud.clouds import ScanCloud, partial_path, survey_cloud
 from scancloud.labels import MATERIALS, SHAPES
 from scancloud.medium import DEFAULT_MEDIA
@@ -34,9 +34,15 @@ DEPTH_BY_MEDIUM: dict[str, tuple[float, float]] = {
     "dry_sand": (0.3, 1.2),
     "wet_sand": (0.3, 1.0),
     "pavement": (0.25, 0.8),
-    "peplinski_soil": (0.1, 0.3),
+    "peplinski_soil": (0.25, 0.5),
 }
-"""Depth range of the object's centre per medium, m (500 MHz: where metal clears h = 0.002)."""
+"""Depth range of the object's centre per medium, m (500 MHz: where metal clears h = 0.002).
+
+The lossy Peplinski soil (3.2 Np/m) starts at 0.25 m: shallower tops lie inside the ingest's
+direct-wave mute (1.5 periods after the direct wave, 0.16 m in this soil), where neither the
+top's depth nor its polarity can be read; at 0.1-0.3 m (the earlier range) the median depth
+error in this soil was 58 %, at 0.25-0.5 m it is 7 % (and 80 % of PVC, 20 % of concrete
+objects, whose contrast with this soil is low, are still detected)."""
 MIN_DETECTED_POINTS = 8
 """An object counts as detected when at least this many of its echo points were picked."""
 CORE_REACH_M = 0.25
@@ -198,16 +204,13 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
         cfg.analysis,
         attenuation_np_per_m=scene.medium.attenuation_np_per_m,
         velocity_m_per_ns=scene.medium.velocity_m_per_ns,
+        medium=scene.medium,
     )
     an = analyse_cloud(
         cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, acfg, polarity=cloud.polarity
     )
     sigs = {
-        m: an.signature
-        if m == acfg.m
-        else analyse_cloud(
-            cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, replace(acfg, m=m)
-        ).signature
+        m: an.signature if m == acfg.m else described_signature(an.described, m, acfg.max_points)
         for m in cfg.ms
     }
     n_obj = int(cloud.is_object.sum()) if cloud.is_object is not None else 0
