@@ -25,9 +25,15 @@ import numpy as np
 from rich.console import Console
 
 from bench._procs import figures_table, load_avg, machine_info, print_machine
-from scancloud.analysis import MIN_SIGNATURE_POINTS, SCALAR_NAMES, AnalysisConfig, analyse_cloud
+from scancloud.analysis import (
+    MIN_SIGNATURE_POINTS,
+    SCALAR_NAMES,
+    AnalysisConfig,
+    analyse_cloud,
+    described_signature,
+)
 from scancloud.clouds import survey_cloud
-from scancloud.fisher import signature
+from scancloud.migration import focus_points
 from scancloud.roi import find_roi
 from scancloud.scene import default_scene
 from scancloud.trajectory import lawnmower
@@ -133,8 +139,7 @@ def measure(
     """
     x, y, d, a = (cloud[k] for k in ("x", "y", "depth", "amplitude"))
     result = analyse_cloud(x, y, d, a, config, classifier)
-    use_roi = getattr(config, "signature_scope", "roi") == "roi"
-    use_roi = use_roi and result.roi.n_roi_points >= MIN_SIGNATURE_POINTS
+    use_roi = result.roi.n_roi_points >= MIN_SIGNATURE_POINTS
     keep = result.roi.point_mask if use_roi else np.ones(x.size, bool)
     sig, scalars = result.signature, result.scalars
     extra = {}
@@ -156,11 +161,15 @@ def measure(
         "volume_m3": float(result.roi.volume_m3),
         "full": _stats(_times(lambda: analyse_cloud(x, y, d, a, config, classifier), repeats)),
         "roi": _stats(_times(lambda: find_roi(x, y, d, a, config.roi), repeats)),
+        "focus": _stats(
+            _times(
+                lambda: focus_points(x[keep], y[keep], d[keep], a[keep], config.migration),
+                repeats,
+            )
+        ),
         "signature": _stats(
             _times(
-                lambda: signature(
-                    x[keep], y[keep], d[keep], config.m, max_points=config.max_points
-                ),
+                lambda: described_signature(result.described, config.m, config.max_points),
                 repeats,
             )
         ),
@@ -199,7 +208,8 @@ def main(console: Console, quick: bool = False) -> dict:
     labels = {
         "full": "one analysis (RoI + signature + CNN)",
         "roi": "  RoI alone (find_roi)",
-        "signature": f"  3DmFV signature ({getattr(config, 'signature_scope', 'roi')} points)",
+        "focus": "  migration focus of the RoI (focus_points)",
+        "signature": f"  3DmFV signature ({config.signature_scope} points)",
         "cnn": "  CNN inference",
         "cnn_all_threads": f"  CNN inference with {more} torch threads",
         "sort": "numpy argsort of the points (baseline)",

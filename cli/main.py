@@ -250,13 +250,13 @@ def validate_sim(
 
 @app.command("train-classifier")
 def train_classifier(
-    per_cell: Annotated[int, typer.Option(help="scenes per (medium, shape)")] = 200,
+    per_cell: Annotated[int, typer.Option(help="scenes per (medium, shape)")] = 400,
     ms: Annotated[str, typer.Option(help="grid sides to train, comma separated")] = "3,4,5,8,11",
     m: Annotated[int, typer.Option(help="grid side of the saved checkpoint")] = 8,
     epochs: Annotated[int, typer.Option(help="training epochs of the checkpoint's grid side")] = 30,
     sweep_epochs: Annotated[
-        int | None, typer.Option(help="epochs of the other grid sides (default: --epochs)")
-    ] = None,
+        int | None, typer.Option(help="epochs of the grid sides other than --m")
+    ] = 12,
     workers: Annotated[int, typer.Option(help="processes simulating the clouds")] = 2,
     seed: Annotated[int, typer.Option(help="seed of the data and the training")] = 1,
     checkpoint: Annotated[Path, typer.Option(help="checkpoint to write")] = Path(

@@ -9,6 +9,7 @@ the simulated cart's (default scene: a metal sphere in dry sand), its frames pos
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import subprocess
 import sys
@@ -23,6 +24,8 @@ from clients.local_service import LocalService
 from clients.rest import ScanCloudClient
 from scancloud.analysis import SCALAR_NAMES, AnalysisConfig
 from scancloud.classifier import ClassifierConfig, SignatureNet, save_checkpoint
+from scancloud.medium import DEFAULT_MEDIA
+from scancloud.migration import MigrationConfig
 from scancloud.scene import default_scene
 from schemas.frames import AscanFrame, encode_frame
 from tests.conftest import REPO
@@ -226,3 +229,16 @@ def test_the_analysis_follows_the_checkpoint_s_training_config() -> None:
     assert (config.m, config.max_points, config.roi.voxel_m) == (8, 2048, (0.1, 0.1, 0.05))
     assert analysis_config({}, m=8, max_points=1024).max_points == 1024
     assert analysis_config({}, m=8) == AnalysisConfig()
+    # the saved form of a whole config (dataclasses.asdict) comes back whole; the medium is
+    # per survey, not the checkpoint's
+    saved = dataclasses.asdict(
+        AnalysisConfig(
+            signature_scope="core",
+            rotate_plan=False,
+            migration=MigrationConfig(aperture_m=0.4, focus_share=0.5),
+            medium=DEFAULT_MEDIA["pavement"],
+        )
+    )
+    back = analysis_config({"analysis": saved}, m=8)
+    assert (back.signature_scope, back.rotate_plan, back.medium) == ("core", False, None)
+    assert back.migration == MigrationConfig(aperture_m=0.4, focus_share=0.5)
