@@ -6,6 +6,7 @@ import dataclasses
 import json
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
@@ -25,6 +26,14 @@ from scancloud.shape_data import DataConfig, Dataset, make_dataset
 
 def _pct(v: float) -> str:
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{100 * v:.1f} %"
+
+
+def _matrix(names: Sequence[str], rows: list[list[int]]) -> list[str]:
+    """A confusion matrix as Markdown table lines (after a blank line)."""
+    lines = ["", "| | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for name, row in zip(names, rows, strict=True):
+        lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
+    return lines
 
 
 def report_markdown(
@@ -84,22 +93,14 @@ def report_markdown(
         f"- median straight-pipe orientation error: {ev.pipe_azimuth_err_median_deg:.1f} deg",
         "",
         "Confusion (full coverage; rows true, columns predicted):",
-        "",
-        "| | " + " | ".join(names) + " |",
-        "|---" * (len(names) + 1) + "|",
+        *_matrix(names, ev.confusion),
     ]
-    for name, row in zip(names, ev.confusion, strict=True):
-        lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
     if ev.material_confusion:
         lines += [
             "",
             "Material confusion (detected objects, all coverages; rows true, columns predicted):",
-            "",
-            "| | " + " | ".join(MATERIAL_NAMES) + " |",
-            "|---" * (len(MATERIAL_NAMES) + 1) + "|",
+            *_matrix(MATERIAL_NAMES, ev.material_confusion),
         ]
-        for name, row in zip(MATERIAL_NAMES, ev.material_confusion, strict=True):
-            lines.append(f"| {name} | " + " | ".join(str(v) for v in row) + " |")
     lines += ["", "## Accuracy against m (full coverage, held out)", "", "| m | accuracy |"]
     lines.append("|---|---|")
     for m in sorted(evals):
