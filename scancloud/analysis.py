@@ -92,7 +92,8 @@ class AnalysisConfig:
         Describe the focused cells in their principal frame (:func:`principal_plan`), so that
         the signature does not depend on the object's azimuth. On 2,800 clouds (m = 8, 20
         epochs) it raised held-out accuracy from 80.5 % to 81.5 % (full coverage) and from
-        65.3 % to 70.1 % (partial coverage).
+        65.3 % to 70.1 % (partial coverage); on 11,200 clouds (30 epochs) the two were
+        equal within noise (85.4 % / 71.0 % with it, 85.9 % / 72.4 % without).
     migration : MigrationConfig
         Grid, aperture and focus threshold of the ``focus`` scope and the focus features.
     """
