@@ -30,6 +30,7 @@ from scancloud.analysis import (
     SCALAR_NAMES,
     AnalysisConfig,
     analyse_cloud,
+    analysis_config,
     described_signature,
 )
 from scancloud.clouds import survey_cloud
@@ -39,7 +40,6 @@ from scancloud.scene import default_scene
 from scancloud.trajectory import lawnmower
 from workers.roi_worker import (
     RoiWorkerSettings,
-    analysis_config,
     default_classifier_path,
     load_classifier,
 )

@@ -10,6 +10,7 @@ probabilities and ``r_sc``. This module needs no torch: the classifier is passed
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
@@ -107,6 +108,16 @@ class AnalysisConfig:
     medium: Medium | None = None
     rotate_plan: bool = True
     migration: MigrationConfig = field(default_factory=MigrationConfig)
+    focus_reach_m: float | None = None
+
+    def for_medium(self, medium: Medium) -> AnalysisConfig:
+        """This configuration for a survey in ``medium``: its attenuation, velocity, layers."""
+        return replace(
+            self,
+            attenuation_np_per_m=medium.attenuation_np_per_m,
+            velocity_m_per_ns=medium.velocity_m_per_ns,
+            medium=medium,
+        )
 
     def __post_init__(self) -> None:
         if self.signature_scope not in SCOPES:
@@ -414,6 +425,17 @@ def signature_points(roi: RoiResult, amplitude: np.ndarray, scope: str) -> np.nd
     return np.ones(amplitude.size, bool)
 
 
+def focus_input(
+    roi: RoiResult, x: FloatArray, y: FloatArray, keep: np.ndarray, reach_m: float | None
+) -> np.ndarray:
+    """Mask of the points the migration focus takes: the signature's points, or (``reach_m``)
+    every point whose plan lies within ``reach_m`` of the RoI's plan box."""
+    if reach_m is None or roi.box is None or roi.n_roi_points < MIN_SIGNATURE_POINTS:
+        return keep
+    (x0, y0, _), (x1, y1, _) = roi.box
+    return (x >= x0 - reach_m) & (x <= x1 + reach_m) & (y >= y0 - reach_m) & (y <= y1 + reach_m)
+
+
 def described_signature(described: FloatArray, m: int, max_points: int | None) -> np.ndarray:
     """The signature of :attr:`CloudAnalysis.described` for grid side ``m``.
 
@@ -463,7 +485,8 @@ def analyse_cloud(
     props = object_properties(sx, sy, sd, sa)
     if props is not None and cfg.medium is not None and cfg.medium.layers:
         props = replace(props, depth_m=float(cfg.medium.depth_from_host_depth(props.depth_m)))
-    fp, fw = focus_points(sx, sy, sd, sa, cfg.migration)
+    near = focus_input(roi, x, y, keep, cfg.focus_reach_m)
+    fp, fw = focus_points(x[near], y[near], d[near], a[near], cfg.migration)
     focused = roi.n_roi_points >= MIN_SIGNATURE_POINTS <= fp.shape[0]
     if cfg.signature_scope == "focus" and focused:
         px, py = (principal_plan(fp[:, :2], fw) if cfg.rotate_plan else fp[:, :2]).T
@@ -483,3 +506,36 @@ def analyse_cloud(
     )
     prediction = None if classifier is None else classifier.predict(sig, scalars)
     return CloudAnalysis(roi, props, sig, scalars, prediction, described)
+
+
+def analysis_config(extra: dict[str, Any], m: int, max_points: int | None = None) -> AnalysisConfig:
+    """The :class:`AnalysisConfig` a classifier was trained with, as far as it says.
+
+    A checkpoint whose ``extra["analysis"]`` holds ``dataclasses.asdict(AnalysisConfig)``
+    (its ``roi`` a dict of :class:`RoiConfig` fields) fixes the analysis the worker runs, so
+    that signatures are made as in training; fields it lacks keep their defaults. ``m`` is the
+    network's grid side; ``max_points`` overrides the checkpoint's.
+    """
+    saved = extra.get("analysis") if isinstance(extra.get("analysis"), dict) else {}
+    per_survey = {"attenuation_np_per_m", "velocity_m_per_ns", "medium"}
+    names = {f.name for f in dataclasses.fields(AnalysisConfig)} - per_survey
+    nested = {"roi", "migration"}
+    kw: dict[str, Any] = {k: v for k, v in saved.items() if k in names and k not in nested}
+    if isinstance(saved.get("migration"), dict):
+        mig_names = {f.name for f in dataclasses.fields(MigrationConfig)}
+        kw["migration"] = MigrationConfig(
+            **{k: v for k, v in saved["migration"].items() if k in mig_names}
+        )
+    if isinstance(saved.get("roi"), dict):
+        roi_names = {f.name for f in dataclasses.fields(RoiConfig)}
+        kw["roi"] = RoiConfig(
+            **{
+                k: tuple(v) if isinstance(v, list) else v
+                for k, v in saved["roi"].items()
+                if k in roi_names
+            }
+        )
+    kw["m"] = m
+    if max_points is not None:
+        kw["max_points"] = max_points
+    return AnalysisConfig(**kw)

@@ -200,12 +200,7 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
     if partial:
         path = partial_path(path, float(rng.uniform(*cfg.partial_fraction)), rng)
     cloud = survey_cloud(scene, path, rng)
-    acfg = replace(
-        cfg.analysis,
-        attenuation_np_per_m=scene.medium.attenuation_np_per_m,
-        velocity_m_per_ns=scene.medium.velocity_m_per_ns,
-        medium=scene.medium,
-    )
+    acfg = cfg.analysis.for_medium(scene.medium)
     an = analyse_cloud(
         cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, acfg, polarity=cloud.polarity
     )

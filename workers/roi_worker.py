@@ -54,11 +54,9 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 import scancloud
 from clients.rest import ApiError, ScanCloudClient
-from scancloud.analysis import AnalysisConfig, CloudAnalysis, analyse_cloud
+from scancloud.analysis import CloudAnalysis, analyse_cloud, analysis_config
 from scancloud.medium import Medium, medium_by_name
-from scancloud.migration import MigrationConfig
 from scancloud.rewards import RewardWeights, combine_rewards
-from scancloud.roi import RoiConfig
 from schemas.api import MAX_LIST_ITEMS, AnalysisCreate, RewardIn, RewardPublic, RoiBox
 
 log = logging.getLogger(__name__)
@@ -160,39 +158,6 @@ def load_classifier(
     if threads is not None:
         torch.set_num_threads(threads)
     return load_checkpoint(path, device)
-
-
-def analysis_config(extra: dict[str, Any], m: int, max_points: int | None = None) -> AnalysisConfig:
-    """The :class:`AnalysisConfig` a classifier was trained with, as far as it says.
-
-    A checkpoint whose ``extra["analysis"]`` holds ``dataclasses.asdict(AnalysisConfig)``
-    (its ``roi`` a dict of :class:`RoiConfig` fields) fixes the analysis the worker runs, so
-    that signatures are made as in training; fields it lacks keep their defaults. ``m`` is the
-    network's grid side; ``max_points`` overrides the checkpoint's.
-    """
-    saved = extra.get("analysis") if isinstance(extra.get("analysis"), dict) else {}
-    per_survey = {"attenuation_np_per_m", "velocity_m_per_ns", "medium"}
-    names = {f.name for f in dataclasses.fields(AnalysisConfig)} - per_survey
-    nested = {"roi", "migration"}
-    kw: dict[str, Any] = {k: v for k, v in saved.items() if k in names and k not in nested}
-    if isinstance(saved.get("migration"), dict):
-        mig_names = {f.name for f in dataclasses.fields(MigrationConfig)}
-        kw["migration"] = MigrationConfig(
-            **{k: v for k, v in saved["migration"].items() if k in mig_names}
-        )
-    if isinstance(saved.get("roi"), dict):
-        roi_names = {f.name for f in dataclasses.fields(RoiConfig)}
-        kw["roi"] = RoiConfig(
-            **{
-                k: tuple(v) if isinstance(v, list) else v
-                for k, v in saved["roi"].items()
-                if k in roi_names
-            }
-        )
-    kw["m"] = m
-    if max_points is not None:
-        kw["max_points"] = max_points
-    return AnalysisConfig(**kw)
 
 
 # --- per-survey state ----------------------------------------------------------------------

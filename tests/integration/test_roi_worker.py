@@ -22,7 +22,7 @@ import pytest
 
 from clients.local_service import LocalService
 from clients.rest import ScanCloudClient
-from scancloud.analysis import SCALAR_NAMES, AnalysisConfig
+from scancloud.analysis import SCALAR_NAMES, AnalysisConfig, analysis_config
 from scancloud.classifier import ClassifierConfig, SignatureNet, save_checkpoint
 from scancloud.medium import DEFAULT_MEDIA
 from scancloud.migration import MigrationConfig
@@ -34,7 +34,6 @@ from workers.roi_worker import (
     ClassifierMissingError,
     RoiWorker,
     RoiWorkerSettings,
-    analysis_config,
     default_classifier_path,
 )
 from workers.simulator import SimulatorSettings, frames, plan, survey_body

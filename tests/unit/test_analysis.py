@@ -417,3 +417,24 @@ def test_analyse_cloud_deterministic() -> None:
     np.testing.assert_array_equal(first.signature, second.signature)
     np.testing.assert_array_equal(first.scalars, second.scalars)
     np.testing.assert_array_equal(first.roi.point_mask, second.roi.point_mask)
+
+
+def test_focus_input_widens_the_roi_plan_box_by_the_reach() -> None:
+    from scancloud.analysis import focus_input
+    from scancloud.clouds import survey_cloud
+    from scancloud.roi import find_roi
+    from scancloud.scene import default_scene
+    from scancloud.trajectory import lawnmower
+
+    scene = default_scene()
+    c = survey_cloud(scene, lawnmower(scene.area, 0.25, 0.05), np.random.default_rng(0))
+    x, y = c.x_m, c.y_m
+    roi = find_roi(x, y, c.depth_m, c.amplitude)
+    keep = roi.point_mask
+    assert roi.box is not None and 0 < keep.sum() < keep.size
+    assert focus_input(roi, x, y, keep, None) is keep
+    (x0, y0, _), (x1, y1, _) = roi.box
+    near = focus_input(roi, x, y, keep, 0.5)
+    inside = (x >= x0 - 0.5) & (x <= x1 + 0.5) & (y >= y0 - 0.5) & (y <= y1 + 0.5)
+    np.testing.assert_array_equal(near, inside)
+    assert near[keep].all() and near.sum() > keep.sum()
