@@ -20,7 +20,7 @@ $(STAMP_RUN): pyproject.toml | $(BIN)/python
 
 $(STAMP_DEV): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet $(TORCH)
-	$(BIN)/pip install --quiet -e '.[dev,gprmax]'
+	$(BIN)/pip install --quiet -e '.[dev,gprmax,bench]'
 	touch $@ $(STAMP_RUN)
 
 run: $(STAMP_RUN)

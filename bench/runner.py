@@ -6,7 +6,7 @@ from rich.console import Console
 
 
 def run(console: Console, which: str, quick: bool = False) -> None:
-    from bench import analysis, ingest, query, raw_layout, sim
+    from bench import analysis, ddpg_pendulum, ingest, query, raw_layout, sim
 
     benches = {
         "ingest": ingest.main,
@@ -14,6 +14,7 @@ def run(console: Console, which: str, quick: bool = False) -> None:
         "raw-layout": raw_layout.main,
         "sim": sim.main,
         "analysis": analysis.main,
+        "ddpg-pendulum": ddpg_pendulum.main,
     }
     names = list(benches) if which == "all" else [which]
     for name in names:

@@ -1,0 +1,211 @@
+"""DDPG: replay buffer, soft update, actor bounds, acting, checkpoints, seeding, learning."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from scancloud.ddpg import (
+    Actor,
+    DDPGAgent,
+    DDPGConfig,
+    ReplayBuffer,
+    Transitions,
+    evaluate_policy,
+    resolve_device,
+    soft_update,
+    train,
+)
+
+SMALL = DDPGConfig(
+    hidden=(32, 32),
+    total_steps=600,
+    learning_starts=200,
+    eval_every=300,
+    eval_episodes=1,
+    device="cpu",
+)
+
+
+class TargetActionEnv(gym.Env):
+    """One-step episodes with reward -(a - target)^2: the optimal action is ``target``."""
+
+    def __init__(self, target: float = 0.6) -> None:
+        self.target = target
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        return self._obs(), {}
+
+    def step(self, action):
+        reward = -float((action[0] - self.target) ** 2)
+        return self._obs(), reward, True, False, {}
+
+    def _obs(self) -> np.ndarray:
+        return self.np_random.uniform(-1.0, 1.0, 2).astype(np.float32)
+
+
+def pendulum_agent(seed: int = 0, **kw) -> DDPGAgent:
+    env = gym.make("Pendulum-v1")
+    return DDPGAgent(replace(SMALL, **kw), env.observation_space, env.action_space, seed=seed)
+
+
+def test_replay_buffer_wraps_and_samples_shapes() -> None:
+    buf = ReplayBuffer(3, obs_dim=2, action_dim=1)
+    for i in range(5):
+        buf.add(np.full(2, i), np.array([i]), float(i), np.full(2, i + 1), terminated=i == 4)
+    assert len(buf) == 3 and buf.pos == 2
+    # slots 0, 1 were overwritten by transitions 3, 4; slot 2 still holds transition 2
+    np.testing.assert_array_equal(buf.obs[:, 0], [3, 4, 2])
+    np.testing.assert_array_equal(buf.rewards, [3, 4, 2])
+    np.testing.assert_array_equal(buf.terminated, [0, 1, 0])
+    batch = buf.sample(7, np.random.default_rng(0))
+    assert batch.obs.shape == (7, 2) and batch.next_obs.shape == (7, 2)
+    assert batch.actions.shape == (7, 1) and batch.rewards.shape == (7,)
+    assert batch.terminated.shape == (7,) and batch.obs.dtype == np.float32
+    assert set(batch.rewards) <= {2.0, 3.0, 4.0}
+    np.testing.assert_array_equal(batch.next_obs[:, 0], batch.obs[:, 0] + 1)
+    with pytest.raises(ValueError, match="empty"):
+        ReplayBuffer(2, 1, 1).sample(1, np.random.default_rng(0))
+
+
+def _filled(value: float) -> nn.Linear:
+    layer = nn.Linear(2, 1)
+    nn.init.constant_(layer.weight, value)
+    nn.init.constant_(layer.bias, value)
+    return layer
+
+
+@pytest.mark.parametrize(("tau", "expected"), [(1.0, 3.0), (0.0, 1.0), (0.5, 2.0), (0.25, 1.5)])
+def test_soft_update(tau: float, expected: float) -> None:
+    target, source = _filled(1.0), _filled(3.0)
+    soft_update(target, source, tau)
+    for p in target.parameters():
+        torch.testing.assert_close(p, torch.full_like(p, expected))
+    for p in source.parameters():
+        torch.testing.assert_close(p, torch.full_like(p, 3.0))
+
+
+def test_actor_output_within_asymmetric_bounds() -> None:
+    low, high = np.array([-2.0, 0.0]), np.array([2.0, 5.0])
+    torch.manual_seed(0)
+    actor = Actor(3, low, high, hidden=(16,))
+    with torch.no_grad():
+        nn.init.normal_(actor.net[-1].weight, std=10.0)  # saturate the tanh
+        a = actor(torch.randn(2000, 3) * 100).numpy()
+    assert np.all(a >= low - 1e-6) and np.all(a <= high + 1e-6)
+    assert a[:, 1].min() < 0.1 and a[:, 1].max() > 4.9  # reaches both ends
+
+
+def test_act_deterministic_without_exploration_noisy_with() -> None:
+    agent = pendulum_agent()
+    obs = np.array([0.3, -0.9, 1.5], np.float32)
+    a0, a1 = agent.act(obs), agent.act(obs)
+    np.testing.assert_array_equal(a0, a1)
+    assert a0.shape == (1,) and a0.dtype == np.float32
+    rng = np.random.default_rng(0)
+    noisy = np.array([agent.act(obs, explore=True, rng=rng) for _ in range(50)])
+    assert np.all(noisy != a0) and np.unique(noisy).size == 50
+    assert np.all(np.abs(noisy) <= 2.0)
+    assert abs(float(noisy.std()) - 0.1 * 2.0) < 0.08  # sigma 0.1 of the half-range 2
+    with pytest.raises(ValueError, match="rng"):
+        agent.act(obs, explore=True)
+
+
+def test_update_targets_bootstrap_only_when_not_terminated() -> None:
+    agent = pendulum_agent(gamma=0.9)
+    rng = np.random.default_rng(1)
+    obs, next_obs = rng.normal(size=(2, 8, 3)).astype(np.float32)
+    actions = rng.uniform(-2, 2, (8, 1)).astype(np.float32)
+    rewards = rng.normal(size=8).astype(np.float32)
+    terminated = np.array([1, 0] * 4, np.float32)
+    t = {k: torch.as_tensor(v) for k, v in dict(o=obs, a=actions, n=next_obs).items()}
+    with torch.no_grad():
+        q = agent.critic(t["o"], t["a"]).numpy()
+        ln = agent._learner
+        next_q = ln.critic_target(t["n"], ln.actor_target(t["n"])).numpy()
+    y = rewards + 0.9 * (1 - terminated) * next_q
+    losses = agent.update(Transitions(obs, actions, rewards, next_obs, terminated))
+    assert losses["critic_loss"] == pytest.approx(float(np.mean((q - y) ** 2)), rel=1e-5)
+
+
+def test_save_load_round_trip(tmp_path: Path) -> None:
+    agent = pendulum_agent(seed=3)
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(20, 3)).astype(np.float32)
+    path = tmp_path / "ddpg.pt"
+    agent.save(path)
+    full = DDPGAgent.load(path, device="cpu")
+    actor_only = DDPGAgent.load(path, device="cpu", actor_only=True)
+    for o in obs:
+        np.testing.assert_array_equal(full.act(o), agent.act(o))
+        np.testing.assert_array_equal(actor_only.act(o), agent.act(o))
+    assert full.cfg == agent.cfg
+    for a, b in zip(full.critic.parameters(), agent.critic.parameters(), strict=True):
+        torch.testing.assert_close(a, b)
+    batch = Transitions(
+        obs,
+        rng.uniform(-2, 2, (20, 1)).astype(np.float32),
+        np.zeros(20, np.float32),
+        obs,
+        np.zeros(20, np.float32),
+    )
+    assert np.isfinite(full.update(batch)["critic_loss"])
+    with pytest.raises(RuntimeError, match="actor only"):
+        actor_only.update(batch)
+    torch.save({"format": "other"}, tmp_path / "x.pt")
+    with pytest.raises(ValueError, match="not a DDPG checkpoint"):
+        DDPGAgent.load(tmp_path / "x.pt", device="cpu")
+
+
+def test_auto_device_is_cuda_when_available() -> None:
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    assert resolve_device("cpu").type == "cpu"
+
+
+def test_seeded_training_reproduces_exactly(tmp_path: Path) -> None:
+    def run(seed: int, path: Path | None = None):
+        return train(
+            SMALL, gym.make("Pendulum-v1"), np.random.default_rng(seed), checkpoint_path=path
+        )
+
+    h1, h2, h3 = run(7, tmp_path / "c.pt"), run(7), run(8)
+    assert h1 == h2  # records only: steps, returns, evaluations, losses
+    assert h1.steps == 600 and h1.updates == 400 and h1.episode_steps == [200, 400, 600]
+    assert h1.eval_steps == [300, 600] and len(h1.critic_losses) == 2
+    assert h1.episode_returns != h3.episode_returns
+    saved = DDPGAgent.load(tmp_path / "c.pt", device="cpu", actor_only=True)
+    env = gym.make("Pendulum-v1")
+    assert h1.agent is not None
+    np.testing.assert_array_equal(
+        evaluate_policy(saved, env, 2, seed=5), evaluate_policy(h1.agent, env, 2, seed=5)
+    )
+
+
+def test_learns_the_optimal_action_of_a_bandit() -> None:
+    cfg = DDPGConfig(
+        hidden=(32, 32),
+        actor_lr=3e-3,
+        critic_lr=3e-3,
+        total_steps=1500,
+        learning_starts=100,
+        eval_every=500,
+        eval_episodes=20,
+        device="cpu",
+    )
+    h = train(cfg, TargetActionEnv(0.6), np.random.default_rng(0), eval_env=TargetActionEnv(0.6))
+    assert h.agent is not None
+    obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
+    actions = np.array([h.agent.act(o)[0] for o in obs])
+    # the untrained actor outputs ~0 (output layer initialised within +-3e-3)
+    assert abs(actions.mean() - 0.6) < 0.1 and np.all(np.abs(actions - 0.6) < 0.2), actions
+    assert h.eval_returns[-1] > -0.02  # the untrained actor's is about -0.36
+    assert h.critic_losses[-1] < h.critic_losses[0] / 20
