@@ -1,0 +1,89 @@
+"""Scoring survey policies: episodes, held-out seeds, the summary table."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from scancloud.env import EnvConfig, SurveyEnv
+from scancloud.survey_eval import (
+    EpisodeRecord,
+    evaluate_policies,
+    held_out_seeds,
+    run_episode,
+    summarise,
+)
+from scancloud.survey_policies import LawnmowerPolicy, RandomWalkPolicy
+
+
+def record(policy: str, seed: int, label: str, predicted: str, to_correct: float) -> EpisodeRecord:
+    return EpisodeRecord(
+        policy=policy,
+        scene_seed=seed,
+        medium="dry_sand",
+        label=label,
+        predicted=predicted,
+        correct=label == predicted,
+        detected=label != "none" and predicted != "none",
+        ascans=1000,
+        distance_m=50.0,
+        ascans_to_correct=to_correct,
+        distance_to_correct_m=to_correct / 20,
+        steps=100,
+        episode_return=1.0,
+    )
+
+
+def test_held_out_seeds_are_the_test_split() -> None:
+    assert held_out_seeds(4) == [0, 5, 10, 15]
+    assert held_out_seeds(2, start=6) == [10, 15]
+
+
+def test_summary_by_hand() -> None:
+    nan = math.nan
+    recs = [
+        record("lawnmower", 0, "pipe", "pipe", 800),
+        record("lawnmower", 5, "T", "X", nan),
+        record("lawnmower", 10, "none", "none", 100),
+        record("ddpg", 0, "pipe", "pipe", 400),
+        record("ddpg", 5, "T", "T", 300),
+        record("ddpg", 10, "none", "sphere", nan),
+    ]
+    s = summarise(recs)
+    assert s["lawnmower"]["accuracy"] == pytest.approx(2 / 3)
+    assert s["lawnmower"]["detection_rate"] == 1.0
+    assert s["lawnmower"]["ascans_to_correct_median"] == 450
+    assert s["ddpg"]["accuracy"] == pytest.approx(2 / 3)
+    assert s["ddpg"]["ascans_to_correct_median"] == 350
+    # only scene 0 was right for both: 400 / 800
+    assert s["ddpg"]["ascans_to_correct_ratio_median"] == 0.5
+    assert s["ddpg"]["paired_scenes"] == 1
+    assert s["lawnmower"]["ascans_to_correct_ratio_median"] == 1.0
+
+
+def test_policies_run_on_held_out_scenes_only() -> None:
+    env = SurveyEnv(EnvConfig(max_steps=12, split="test"))
+    recs = evaluate_policies(
+        env, {"lawnmower": LawnmowerPolicy(), "random_walk": RandomWalkPolicy(1)}, [0, 5]
+    )
+    assert [(r.policy, r.scene_seed) for r in recs] == [
+        ("lawnmower", 0),
+        ("random_walk", 0),
+        ("lawnmower", 5),
+        ("random_walk", 5),
+    ]
+    for r in recs:
+        assert 0 < r.steps <= 12 and r.ascans >= r.steps
+        if not math.isnan(r.ascans_to_correct):
+            assert r.ascans_to_correct <= r.ascans
+    with pytest.raises(ValueError, match="training seed"):
+        evaluate_policies(env, {"lawnmower": LawnmowerPolicy()}, [7])
+
+
+def test_episode_records_the_first_correct_analysis() -> None:
+    env = SurveyEnv(EnvConfig(max_steps=200, confidence_stop=2.0, split="test"))
+    r = run_episode(env, LawnmowerPolicy(), "lawnmower", scene_seed=10)
+    assert r.label == "box" and r.correct
+    assert 0 < r.ascans_to_correct <= r.ascans
+    assert r.distance_to_correct_m <= r.distance_m
