@@ -6,7 +6,7 @@ from rich.console import Console
 
 
 def run(console: Console, which: str, quick: bool = False) -> None:
-    from bench import analysis, ddpg_pendulum, ingest, query, raw_layout, sim
+    from bench import analysis, ddpg_pendulum, ingest, query, raw_layout, sim, train
 
     benches = {
         "ingest": ingest.main,
@@ -15,6 +15,7 @@ def run(console: Console, which: str, quick: bool = False) -> None:
         "sim": sim.main,
         "analysis": analysis.main,
         "ddpg-pendulum": ddpg_pendulum.main,
+        "train": train.main,
     }
     names = list(benches) if which == "all" else [which]
     for name in names:

@@ -293,6 +293,42 @@ def train_classifier(
 
 
 @app.command()
+def train(
+    steps: Annotated[int, typer.Option(help="environment steps")] = 30_000,
+    seed: Annotated[int, typer.Option(help="seed of the whole run")] = 0,
+    out: Annotated[Path, typer.Option(help="actor checkpoint to write")] = Path(
+        "scancloud/data/policy.pt"
+    ),
+    report_dir: Annotated[Path, typer.Option(help="folder of the report and plot")] = Path(
+        "docs/results"
+    ),
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """Train the DDPG cart on the adaptive-survey environment; actor, report, returns plot."""
+    from cli.train_policy import run_policy_training
+
+    command = f"scancloud train --steps {steps} --seed {seed}"
+    run_policy_training(console, steps, seed, out, report_dir, command, threads)
+
+
+@app.command()
+def evaluate(
+    scenes: Annotated[int, typer.Option(help="held-out scenes")] = 60,
+    checkpoint: Annotated[Path, typer.Option(help="DDPG actor")] = Path("scancloud/data/policy.pt"),
+    report: Annotated[Path, typer.Option(help="Markdown report to write (and .json)")] = Path(
+        "docs/results/evaluation.md"
+    ),
+    line_spacing_m: Annotated[float, typer.Option(help="the lawnmower's line spacing")] = 0.25,
+) -> None:
+    """DDPG against a lawnmower and a random walk on held-out scenes."""
+    from cli.evaluate import run_evaluation
+
+    command = f"scancloud evaluate --scenes {scenes}"
+    ok = run_evaluation(console, scenes, checkpoint, report, line_spacing_m, command)
+    raise typer.Exit(0 if ok else 1)
+
+
+@app.command()
 def bench(
     which: Annotated[
         str, typer.Argument(help="ingest | query | raw-layout | sim | analysis | all")

@@ -418,11 +418,20 @@ class DDPGAgent:
             ln.actor_opt.load_state_dict(state["actor_opt"])
             ln.critic_opt.load_state_dict(state["critic_opt"])
 
-    def save(self, path: str | Path) -> None:
-        """Write :meth:`state_dict` to ``path`` (through a temporary file, then a rename)."""
+    def save(self, path: str | Path, actor_only: bool = False) -> None:
+        """Write :meth:`state_dict` to ``path`` (through a temporary file, then a rename).
+
+        ``actor_only`` leaves out the critic, the targets and the optimisers: a checkpoint
+        for inference (about a sixth of the size), which :meth:`load` reads with
+        ``actor_only=True``.
+        """
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp")
-        torch.save(self.state_dict(), tmp)
+        state = self.state_dict()
+        if actor_only:
+            keep = ("format", "version", "config", "actor")
+            state = {k: v for k, v in state.items() if k in keep or k.endswith(("_low", "_high"))}
+        torch.save(state, tmp)
         os.replace(tmp, path)
 
     @classmethod

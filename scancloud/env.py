@@ -76,6 +76,10 @@ class Battery:
     per_m: float = 0.004
     per_shot: float = 0.0004
 
+    def cost(self, distance_m: float, ascans: int, stacks: int) -> float:
+        """Charge of driving ``distance_m`` and recording ``ascans`` A-scans of ``stacks``."""
+        return self.per_m * distance_m + self.per_shot * ascans * stacks
+
 
 @dataclass(frozen=True)
 class EnvConfig:
@@ -224,6 +228,36 @@ def move(
     return x, y
 
 
+def ascan_positions(
+    start: tuple[float, float], end: tuple[float, float], spacing_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where a move from ``start`` to ``end`` records: ``n = max(1, round(L / spacing))``
+    A-scans at ``start + (k / n) (end - start)``, ``k = 1 .. n`` (one at ``end`` when the cart
+    does not move).
+
+    Examples
+    --------
+    >>> [v.tolist() for v in ascan_positions((0.0, 0.0), (0.1, 0.0), 0.05)]
+    [[0.05, 0.1], [0.0, 0.0]]
+    """
+    n = max(1, round(math.dist(start, end) / spacing_m))
+    f = np.arange(1, n + 1) / n
+    return start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1])
+
+
+def start_pose(area: Area, rng: np.random.Generator) -> tuple[float, float, float]:
+    """A cart's start: a uniform point on a uniformly drawn edge, heading into the area."""
+    side = int(rng.integers(4))
+    u = float(rng.uniform(0.0, 1.0))
+    a = area
+    return (
+        (a.x_min_m + u * (a.x_max_m - a.x_min_m), a.y_min_m, 0.5 * math.pi),
+        (a.x_max_m, a.y_min_m + u * (a.y_max_m - a.y_min_m), math.pi),
+        (a.x_min_m + u * (a.x_max_m - a.x_min_m), a.y_max_m, -0.5 * math.pi),
+        (a.x_min_m, a.y_min_m + u * (a.y_max_m - a.y_min_m), 0.0),
+    )[side]
+
+
 def decode_action(action: npt.ArrayLike, cfg: EnvConfig) -> tuple[float, float, int]:
     """Heading (rad), speed (m/s) and stacks of an action in ``[-1, 1]^3`` (clipped first)."""
     a = np.clip(np.asarray(action, np.float64).reshape(3), -1.0, 1.0)
@@ -330,16 +364,7 @@ class SurveyEnv(gym.Env):
         self.cart = CartState()
         self.scene_config = self.analysis.for_medium(scene.medium)
         self.truth_box = object_plan_box(scene.objects)
-        a = scene.area
-        side = int(self.np_random.integers(4))
-        u = float(self.np_random.uniform(0.0, 1.0))
-        starts = (
-            (a.x_min_m + u * (a.x_max_m - a.x_min_m), a.y_min_m, 0.5 * math.pi),
-            (a.x_max_m, a.y_min_m + u * (a.y_max_m - a.y_min_m), math.pi),
-            (a.x_min_m + u * (a.x_max_m - a.x_min_m), a.y_max_m, -0.5 * math.pi),
-            (a.x_min_m, a.y_min_m + u * (a.y_max_m - a.y_min_m), 0.0),
-        )
-        x, y, self.heading = starts[side]
+        x, y, self.heading = start_pose(scene.area, self.np_random)
         self.xy = (x, y)
         self.steps = 0
         self.since_analysis = 0
@@ -418,10 +443,7 @@ class SurveyEnv(gym.Env):
         """A-scans along the move, picked into the cloud; returns the strongest pick (r_amp)."""
         assert self.scene is not None
         length = math.dist(start, end)
-        n = max(1, round(length / self.cfg.trace_spacing_m))
-        f = np.arange(1, n + 1) / n
-        xs = start[0] + f * (end[0] - start[0])
-        ys = start[1] + f * (end[1] - start[1])
+        xs, ys = ascan_positions(start, end, self.cfg.trace_spacing_m)
         traces = simulate_ascans(
             self.scene, xs, ys, self.np_random, stacks, heading_rad=self.heading
         )
@@ -432,7 +454,7 @@ class SurveyEnv(gym.Env):
         amp = picks.amplitude.astype(np.float64)
         self.points.append(np.stack([xs[t], ys[t], depth, amp, picks.polarity], axis=1))
         self.latest = np.stack([depth, amp], axis=1)
-        self.battery -= self.cfg.battery.per_m * length + self.cfg.battery.per_shot * n * stacks
+        self.battery -= self.cfg.battery.cost(length, xs.size, stacks)
         self.distance_m += length
         return float(min(amp.max(), 1.0)) if amp.size else 0.0
 

@@ -7,7 +7,10 @@ picking, periodic analysis and early end as the learned cart:
   stepped in y), at full speed and a fixed stack count, from the area's corner nearest the
   cart's start;
 * :class:`RandomWalkPolicy`: a heading that turns by a random amount each step, at a random
-  speed and stack count.
+  speed and stack count;
+
+and the learned cart, :class:`ActorPolicy`: a DDPG actor's deterministic action for the
+observation (no exploration noise).
 """
 
 from __future__ import annotations
@@ -18,6 +21,12 @@ from typing import Protocol
 import numpy as np
 
 from scancloud.env import SurveyEnv, encode_action
+
+
+class Actor(Protocol):
+    """What :class:`ActorPolicy` needs of :class:`scancloud.ddpg.DDPGAgent`."""
+
+    def act(self, obs: np.ndarray) -> np.ndarray: ...
 
 
 class SurveyPolicy(Protocol):
@@ -117,3 +126,23 @@ class RandomWalkPolicy:
         a = encode_action(heading, env.cfg.speed_m_per_s[0], 1, env.cfg)
         a[1:] = self.rng.uniform(-1.0, 1.0, 2)
         return a
+
+
+class ActorPolicy:
+    """A trained actor's deterministic action for each observation.
+
+    Parameters
+    ----------
+    agent : Actor
+        Anything with ``act(obs) -> action`` (a :class:`scancloud.ddpg.DDPGAgent`).
+    """
+
+    def __init__(self, agent: Actor) -> None:
+        self.agent = agent
+
+    def reset(self, env: SurveyEnv) -> None:
+        """The actor keeps no state between steps."""
+
+    def act(self, env: SurveyEnv, observation: np.ndarray) -> np.ndarray:
+        """The actor's action for ``observation``."""
+        return self.agent.act(observation)

@@ -161,6 +161,13 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     assert np.isfinite(full.update(batch)["critic_loss"])
     with pytest.raises(RuntimeError, match="actor only"):
         actor_only.update(batch)
+    slim = tmp_path / "actor.pt"
+    agent.save(slim, actor_only=True)
+    assert slim.stat().st_size < path.stat().st_size / 3
+    inference = DDPGAgent.load(slim, device="cpu", actor_only=True)
+    np.testing.assert_array_equal(inference.act(obs[0]), agent.act(obs[0]))
+    with pytest.raises(ValueError, match="actor only"):
+        DDPGAgent.load(slim, device="cpu")
     torch.save({"format": "other"}, tmp_path / "x.pt")
     with pytest.raises(ValueError, match="not a DDPG checkpoint"):
         DDPGAgent.load(tmp_path / "x.pt", device="cpu")

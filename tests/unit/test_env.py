@@ -284,3 +284,13 @@ def test_random_walk_policy_is_seeded(env: SurveyEnv) -> None:
     a = [RandomWalkPolicy(seed=3).act(env) for _ in range(2)]
     np.testing.assert_array_equal(a[0], a[1])
     assert env.action_space.contains(a[0])
+
+
+def test_doctests() -> None:
+    import doctest
+
+    import scancloud.env
+    import scancloud.observation
+
+    assert doctest.testmod(scancloud.env).failed == 0
+    assert doctest.testmod(scancloud.observation).failed == 0

@@ -1,0 +1,94 @@
+"""Environment steps per second of DDPG training on the adaptive survey, periodic RoI included.
+
+The figure is :func:`scancloud.ddpg.train` on ``ScanCloud/Survey-v0`` (the ``scancloud train``
+configuration, learning from the first steps on) in environment steps per second of training,
+evaluations excluded. Baselines measured in the same run: the environment alone under random
+actions (what the learner's updates cost on top of it) and the same number of DDPG updates on
+random transitions (what the environment costs on top of them). Target: at least 300 steps/s on
+2 cores.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+
+import numpy as np
+import torch
+from rich.console import Console
+
+from bench._procs import figures_table, load_avg, machine_info, print_machine
+from scancloud.ddpg import DDPGAgent, DDPGConfig, ReplayBuffer, train
+from scancloud.env import EnvConfig, SurveyEnv
+from scancloud.survey_training import POLICY_CONFIG
+
+TARGET_STEPS_PER_S = 300.0
+FULL_STEPS, QUICK_STEPS = 6_000, 1_200
+WARMUP = 500
+
+
+def env_only(env: SurveyEnv, steps: int, seed: int) -> float:
+    """Steps/s of the environment under uniformly random actions."""
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    t = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t)
+
+
+def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> float:
+    """Updates/s of DDPG alone, on a buffer of random transitions."""
+    agent = DDPGAgent(cfg, env.observation_space, env.action_space, seed=seed)
+    obs_dim = env.observation_space.shape[0]
+    buf = ReplayBuffer(cfg.buffer_size, obs_dim, 3)
+    rng = np.random.default_rng(seed)
+    for _ in range(2_000):
+        o = rng.uniform(0, 1, obs_dim).astype(np.float32)
+        buf.add(o, rng.uniform(-1, 1, 3).astype(np.float32), float(rng.normal()), o, False)
+    t = time.perf_counter()
+    for _ in range(updates):
+        agent.update(buf.sample(cfg.batch_size, rng))
+    return updates / (time.perf_counter() - t)
+
+
+def main(console: Console, quick: bool = False) -> None:
+    """Print steps/s with learning beside the environment alone and the updates alone."""
+    torch.set_num_threads(1)
+    info = machine_info()
+    print_machine(console, info, "bench train: DDPG on ScanCloud/Survey-v0")
+    steps = QUICK_STEPS if quick else FULL_STEPS
+    env = SurveyEnv(EnvConfig())
+    cfg = DDPGConfig(
+        **{
+            **asdict(POLICY_CONFIG),
+            "total_steps": steps,
+            "learning_starts": WARMUP,
+            "eval_every": 0,
+            "eval_episodes": 0,
+        }
+    )
+    history = train(cfg, env, np.random.default_rng(0))
+    learning = history.steps_per_s
+    alone = env_only(env, steps // 2, seed=1)
+    upd = updates_only(cfg, env, max(200, steps // 4), seed=2)
+    met = "met" if learning >= TARGET_STEPS_PER_S else "NOT met"
+    rows = [
+        ["training (env + updates)", f"{learning:.0f} steps/s", f"{history.updates_per_s:.0f}"],
+        ["environment alone (random actions)", f"{alone:.0f} steps/s", "-"],
+        ["DDPG updates alone", "-", f"{upd:.0f}"],
+    ]
+    console.print(
+        figures_table(
+            f"{steps} steps ({WARMUP} warm-up), analysis every {env.cfg.weights.interval} "
+            f"steps, one update per step after the warm-up, 1 torch thread",
+            ["run", "environment steps/s", "updates/s"],
+            rows,
+        )
+    )
+    console.print(
+        f"steps/s with learning {learning:.0f} (target >= {TARGET_STEPS_PER_S:.0f} on 2 cores): "
+        f"{met}; load avg (1 min) at the end {load_avg()}"
+    )
