@@ -6,7 +6,7 @@ from rich.console import Console
 
 
 def run(console: Console, which: str, quick: bool = False) -> None:
-    from bench import analysis, ddpg_pendulum, ingest, query, raw_layout, sim, train
+    from bench import analysis, ddpg_pendulum, ingest, policy, query, raw_layout, sim, train
 
     benches = {
         "ingest": ingest.main,
@@ -16,6 +16,7 @@ def run(console: Console, which: str, quick: bool = False) -> None:
         "analysis": analysis.main,
         "ddpg-pendulum": ddpg_pendulum.main,
         "train": train.main,
+        "policy": policy.main,
     }
     names = list(benches) if which == "all" else [which]
     for name in names:

@@ -99,6 +99,69 @@ def simulate(
     )
 
 
+@app.command()
+def cart(
+    survey: Annotated[str, typer.Option()] = "adaptive",
+    cart: Annotated[str, typer.Option()] = "cart-1",
+    medium: Annotated[
+        str, typer.Option(help="medium of the default scene (without --scene-seed)")
+    ] = "dry_sand",
+    scene_seed: Annotated[
+        int | None, typer.Option(help="survey the environment's scene of this seed")
+    ] = None,
+    max_steps: Annotated[int, typer.Option(help="moves before the cart stops")] = 200,
+    seed: Annotated[int, typer.Option(help="seed of the start and the receiver noise")] = 0,
+    url: UrlOpt = DEFAULT_URL,
+    policy_url: Annotated[str, typer.Option(help="policy server")] = "http://127.0.0.1:8100",
+    zenoh_connect: Annotated[str, typer.Option()] = "tcp/127.0.0.1:7447",
+    report: Annotated[Path | None, typer.Option(help="JSON of every move to write")] = None,
+) -> None:
+    """Run the adaptive simulated cart: every move asked of the policy server."""
+    import dataclasses
+
+    from rich.progress import Progress
+
+    from workers.adaptive_cart import AdaptiveCartSettings, run
+
+    settings = AdaptiveCartSettings(
+        survey=survey,
+        cart=cart,
+        medium=medium,
+        scene_seed=scene_seed,
+        max_steps=max_steps,
+        seed=seed,
+        service_url=url,
+        policy_url=policy_url,
+        zenoh_connect=_split(zenoh_connect),
+    )
+    with Progress(console=console, transient=True) as progress:
+        task = progress.add_task(f"adaptive cart {cart} -> survey {survey}", total=max_steps)
+        result = run(settings, lambda mv: progress.update(task, completed=mv.step + 1))
+    if report is not None:
+        report.write_text(json.dumps(dataclasses.asdict(result), indent=1))
+    console.print(
+        f"{len(result.moves)} moves, {result.ascans} A-scans, {result.distance_m:.1f} m, "
+        f"battery {result.battery:.2f}; stopped on {result.stop_reason}; latest analysis "
+        f"{result.label} (r_sc {result.confidence:.2f})"
+    )
+
+
+@app.command()
+def policy(
+    checkpoint: Annotated[
+        Path | None, typer.Option(help="DDPG actor checkpoint (default: the shipped one)")
+    ] = None,
+    host: Annotated[str, typer.Option()] = "127.0.0.1",
+    port: Annotated[int, typer.Option()] = 8100,
+    device: Annotated[str, typer.Option(help="cpu | cuda | auto")] = "cpu",
+    threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+) -> None:
+    """Serve the DDPG actor: POST /v1/policy/act, GET /v1/policy, POST /v1/policy/reload."""
+    from cli.policy import DEFAULT_CHECKPOINT, policy_command
+
+    policy_command(checkpoint or DEFAULT_CHECKPOINT, host, port, device, threads)
+
+
 @app.command("roi-worker")
 def roi_worker(
     url: UrlOpt = DEFAULT_URL,
@@ -168,10 +231,14 @@ def up(
     data_dir: DataOpt = Path("data"),
     survey: Annotated[str | None, typer.Option(help="survey id (default: a new one)")] = None,
     medium: Annotated[str, typer.Option()] = "dry_sand",
-    rate: Annotated[float, typer.Option(help="A-scans per second of the cart")] = 2000.0,
+    rate: Annotated[float, typer.Option(help="A-scans per second of the lawnmower cart")] = 2000.0,
+    lawnmower: Annotated[
+        bool, typer.Option("--lawnmower", help="the lawnmower cart instead of the adaptive one")
+    ] = False,
+    policy_port: Annotated[int, typer.Option(help="port of the policy server")] = 8100,
 ) -> None:
-    """Start everything on loopback (service, simulated cart, RoI worker), stream a survey,
-    summarise."""
+    """Start everything on loopback (service, policy server, adaptive cart, RoI worker),
+    survey, summarise."""
     from cli.up import run_up
 
     run_up(
@@ -183,6 +250,8 @@ def up(
         survey=survey,
         medium=medium,
         rate=rate,
+        lawnmower=lawnmower,
+        policy_port=policy_port,
     )
 
 
@@ -331,7 +400,11 @@ def evaluate(
 @app.command()
 def bench(
     which: Annotated[
-        str, typer.Argument(help="ingest | query | raw-layout | sim | analysis | all")
+        str,
+        typer.Argument(
+            help="ingest | query | raw-layout | sim | analysis | ddpg-pendulum | train | policy"
+            " | all"
+        ),
     ] = "all",
     quick: Annotated[bool, typer.Option("--quick", help="smaller sizes (for CI)")] = False,
 ) -> None:

@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple, Protocol, Self, TypeVar
+from typing import Any, BinaryIO, NamedTuple, Protocol, Self, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -435,12 +435,14 @@ class DDPGAgent:
         os.replace(tmp, path)
 
     @classmethod
-    def load(cls, path: str | Path, device: str = "auto", actor_only: bool = False) -> Self:
+    def load(
+        cls, path: str | Path | BinaryIO, device: str = "auto", actor_only: bool = False
+    ) -> Self:
         """An agent from a :meth:`save` checkpoint, its tensors mapped onto ``device``.
 
         Parameters
         ----------
-        path : str or pathlib.Path
+        path : str, pathlib.Path or binary file object
             The checkpoint.
         device : str
             Where to put the networks (``"cpu"`` reads a CUDA-trained checkpoint on CPU).
