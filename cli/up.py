@@ -18,7 +18,9 @@ from typing import IO
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+import scancloud
 from clients.local_service import LocalService
+from clients.policy import PolicyClient
 from clients.rest import ApiError, ScanCloudClient
 from scancloud.scene import default_scene
 from schemas.api import AnalysisPublic
@@ -26,6 +28,8 @@ from workers.roi_worker import TRAIN_COMMAND, RoiWorkerSettings
 from workers.simulator import SimulatorSettings, plan
 
 READY_TIMEOUT_S = 60.0
+POLICY_CHECKPOINT = Path(scancloud.__file__).parent / "data" / "policy.pt"
+ADAPTIVE_EVERY_POINTS = 500  # the worker's I for the adaptive cart: about 10 moves
 ANALYSIS_WAIT_S = 60.0  # after the survey, for the RoI worker's last analysis
 
 
@@ -39,7 +43,7 @@ def spawn(args: list[str], log: IO[bytes] | None = None) -> subprocess.Popen:
 
 
 def start_roi_worker(
-    console: Console, url: str, survey: str, log_path: Path
+    console: Console, url: str, survey: str, log_path: Path, every_points: int | None = None
 ) -> tuple[subprocess.Popen | None, IO[bytes] | None]:
     """The RoI worker on the survey, or None (with a warning) without a classifier."""
     checkpoint = RoiWorkerSettings().checkpoint
@@ -51,8 +55,33 @@ def start_roi_worker(
         )
         return None, None
     log = log_path.open("ab")
-    proc = spawn(["roi-worker", "--url", url, "--survey", survey], log)
+    extra = [] if every_points is None else ["--every-points", str(every_points), "--every-s", "1"]
+    proc = spawn(["roi-worker", "--url", url, "--survey", survey, *extra], log)
     return proc, log
+
+
+def start_policy(
+    console: Console, port: int, log_path: Path
+) -> tuple[subprocess.Popen | None, IO[bytes] | None, str]:
+    """The policy server on the shipped actor, or None (with a warning) without one."""
+    url = f"http://127.0.0.1:{port}"
+    if not POLICY_CHECKPOINT.is_file():
+        console.print(
+            f"[yellow]no actor checkpoint at {POLICY_CHECKPOINT} (make it with `scancloud "
+            "train`): the cart runs the lawnmower instead[/yellow]",
+            soft_wrap=True,
+        )
+        return None, None, url
+    log = log_path.open("ab")
+    proc = spawn(["policy", "--checkpoint", str(POLICY_CHECKPOINT), "--port", str(port)], log)
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    with PolicyClient(url) as client:
+        while not client.ready():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                log.close()
+                raise RuntimeError(f"the policy server did not start (log {log_path})")
+            time.sleep(0.2)
+    return proc, log, url
 
 
 def wait_analysed(
@@ -96,39 +125,43 @@ def run_up(
     survey: str | None,
     medium: str,
     rate: float,
+    lawnmower: bool = False,
+    policy_port: int = 8100,
 ) -> None:
     url = f"http://127.0.0.1:{port}"
     zenoh_ep = f"tcp/127.0.0.1:{zenoh_port}"
     survey = survey or "demo-" + datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
     settings = SimulatorSettings(survey=survey, medium=medium, rate_traces_per_s=rate)
     scene = default_scene(medium)
-    total = len(plan(settings, scene))
     console.print(
         f"[bold]ScanCloud[/bold]: service on {url}, Zenoh on {zenoh_ep}, data in {data_dir}/"
     )
     service = LocalService(data_dir, port=port, zenoh_port=zenoh_port).start()
-    cart = worker = worker_log = None
+    cart = worker = worker_log = policy = policy_log = None
     worker_log_path = data_dir / "roi-worker.log"
+    moves_path = data_dir / f"{survey}-moves.json"
     analyses: list[AnalysisPublic] | None = None
     try:
         service.wait_ready(READY_TIMEOUT_S)
-        worker, worker_log = start_roi_worker(console, url, survey, worker_log_path)
-        with ScanCloudClient(url) as api:
-            cart = spawn(
-                [
-                    "simulate",
-                    "--survey",
-                    survey,
-                    "--medium",
-                    medium,
-                    "--rate",
-                    str(rate),
-                    "--url",
-                    url,
-                    "--zenoh-connect",
-                    zenoh_ep,
-                ]
+        policy_url = ""
+        if not lawnmower:
+            policy, policy_log, policy_url = start_policy(
+                console, policy_port, data_dir / "policy.log"
             )
+        adaptive = policy is not None
+        worker, worker_log = start_roi_worker(
+            console, url, survey, worker_log_path, ADAPTIVE_EVERY_POINTS if adaptive else None
+        )
+        common = ["--survey", survey, "--medium", medium, "--url", url, "--zenoh-connect", zenoh_ep]
+        if adaptive:
+            console.print(f"adaptive cart: every move from the policy server on {policy_url}")
+            args = ["cart", *common, "--policy-url", policy_url, "--report", str(moves_path)]
+            total = None
+        else:
+            args = ["simulate", *common, "--rate", str(rate)]
+            total = len(plan(settings, scene))
+        with ScanCloudClient(url) as api:
+            cart = spawn(args)
             traces = _follow(console, api, survey, cart, total)
             if worker is not None:
                 with console.status("RoI worker: analysing the last points ..."):
@@ -142,6 +175,8 @@ def run_up(
             ).rows[0]
         truth = scene.objects[0] if scene.objects else None
         _summary(console, url, survey, traces, total, stats, strongest, truth)
+        if adaptive:
+            _moves_summary(console, moves_path)
         _analysis_summary(console, worker, analyses, worker_log_path)
         if cart.returncode:
             raise RuntimeError(f"the simulated cart exited with code {cart.returncode}")
@@ -153,15 +188,33 @@ def run_up(
     finally:
         if cart is not None:
             stop(cart)
-        if worker is not None:
-            stop(worker)
-        if worker_log is not None:
-            worker_log.close()
+        for proc, log in ((worker, worker_log), (policy, policy_log)):
+            if proc is not None:
+                stop(proc)
+            if log is not None:
+                log.close()
         service.stop()
 
 
+def _moves_summary(console: Console, path: Path) -> None:
+    """How the adaptive cart went: moves, A-scans, why it stopped, which model chose."""
+    import json
+
+    if not path.is_file():
+        console.print(f"  adaptive cart    : [red]no report at {path}[/red]")
+        return
+    r = json.loads(path.read_text())
+    versions = sorted({m["model_version"] for m in r["moves"]})
+    console.print(
+        f"  adaptive cart    : {len(r['moves'])} moves chosen by the policy server (model "
+        f"{', '.join(versions)}), {r['ascans']:,} A-scans, {r['distance_m']:.1f} m, battery "
+        f"{r['battery']:.2f}, stopped on {r['stop_reason']}; moves in {path}",
+        soft_wrap=True,
+    )
+
+
 def _follow(
-    console: Console, api: ScanCloudClient, survey: str, cart: subprocess.Popen, total: int
+    console: Console, api: ScanCloudClient, survey: str, cart: subprocess.Popen, total: int | None
 ) -> int:
     """Progress bar of stored A-scans until the cart is done and everything is stored."""
     columns = (
@@ -182,16 +235,24 @@ def _follow(
                 progress.update(task, completed=traces, points=f"{stats.points:,}")
             except ApiError:  # the cart has not created the survey yet
                 pass
-            if cart.poll() is not None and (traces >= total or cart.returncode):
+            if cart.poll() is not None and (total is None or traces >= total or cart.returncode):
                 return traces
             time.sleep(0.25)
 
 
 def _summary(
-    console: Console, url: str, survey: str, traces: int, total: int, stats, strongest, truth
+    console: Console,
+    url: str,
+    survey: str,
+    traces: int,
+    total: int | None,
+    stats,
+    strongest,
+    truth,
 ) -> None:
     console.print(f"\n[bold green]survey {survey} done[/bold green]")
-    console.print(f"  A-scans ingested : {traces:,} of {total:,} sent")
+    sent = "" if total is None else f" of {total:,} sent"
+    console.print(f"  A-scans ingested : {traces:,}{sent}")
     console.print(f"  ScanCloud points : {stats.points:,} in {stats.segments} raw segments")
     if strongest[0] is not None and truth is not None:
         top = truth.centre_m[2] - truth.radius_m
