@@ -18,6 +18,7 @@ the six interpolation taps.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Iterable, Iterator
@@ -116,8 +117,12 @@ def object_scatterers(spheres: tuple[Sphere, ...], medium: Medium) -> tuple[Scat
     return scatterers, np.concatenate([np.zeros(len(spheres)), far[dielectric, 1]])
 
 
+@functools.lru_cache(maxsize=16)
 def clutter_scatterers(scene: Scene) -> Scatterers:
     """The fixed soil clutter field of a scene, drawn from ``scene.clutter_seed``.
+
+    Cached per scene (a survey simulates one scene in many small batches); the arrays are
+    read-only.
 
     Returns
     -------
@@ -137,7 +142,10 @@ def clutter_scatterers(scene: Scene) -> Scatterers:
     high = np.array([area.x_max_m, area.y_max_m, max(z_max, z_min)])
     centre = rng.uniform(low, high, size=(n, 3))
     reflection = np.clip(rng.normal(0.0, medium.clutter, size=n), -1.0, 1.0)
-    return Scatterers(centre, np.full(n, CLUTTER_RADIUS_M), reflection)
+    field = Scatterers(centre, np.full(n, CLUTTER_RADIUS_M), reflection)
+    for a in (field.centre_m, field.radius_m, field.reflection):
+        a.flags.writeable = False
+    return field
 
 
 def antenna_positions(

@@ -198,6 +198,10 @@ def test_clutter_is_fixed_by_the_scene_seed_and_grows_with_clutter() -> None:
     )
     assert 0 < len(low) < len(a)
     assert np.std(low.reflection) < np.std(a.reflection)
+    # cached per scene, and read-only so that no caller can change the cached field
+    assert clutter_scatterers(scene) is a
+    with pytest.raises(ValueError, match="read-only"):
+        a.centre_m[0, 0] = 0.0
     area = scene.area
     assert np.all((a.centre_m[:, 0] >= area.x_min_m) & (a.centre_m[:, 0] <= area.x_max_m))
     assert np.all(a.centre_m[:, 2] > a.radius_m)
