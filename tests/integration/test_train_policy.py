@@ -1,0 +1,66 @@
+"""``scancloud train`` and ``scancloud evaluate`` as a user runs them (short runs)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from scancloud.ddpg import DDPGAgent
+from scancloud.env import TEST_SEED_STRIDE, SurveyEnv
+from tests.conftest import REPO
+
+
+def _cli(*args: str, timeout_s: float = 600) -> subprocess.CompletedProcess:
+    out = subprocess.run(
+        [sys.executable, "-m", "cli.main", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        check=False,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    return out
+
+
+def test_train_then_evaluate(tmp_path) -> None:
+    actor, reports = tmp_path / "policy.pt", tmp_path / "results"
+    _cli(
+        "train", "--steps", "400", "--seed", "3", "--out", str(actor), "--report-dir", str(reports)
+    )
+    agent = DDPGAgent.load(actor, device="cpu", actor_only=True)
+    env = SurveyEnv()
+    assert agent.observation_space.shape == env.observation_space.shape
+    obs, _ = env.reset(seed=0)
+    assert env.action_space.contains(agent.act(obs))
+    figures = json.loads((reports / "policy_training.json").read_text())
+    assert figures["episode_steps"] and figures["episode_steps"][-1] <= 400
+    assert figures["eval_steps"] == [400]
+    assert (reports / "policy_returns.png").stat().st_size > 1000
+    assert "scancloud train --steps 400 --seed 3" in (reports / "policy_training.md").read_text()
+
+    report = tmp_path / "evaluation.md"
+    out = _cli("evaluate", "--scenes", "2", "--checkpoint", str(actor), "--report", str(report))
+    assert "of the lawnmower's A-scans to a correct class" in out.stdout
+    data = json.loads(report.with_suffix(".json").read_text())
+    assert set(data["summary"]) == {"ddpg", "lawnmower", "random_walk"}
+    assert len(data["episodes"]) == 6
+    assert all(e["scene_seed"] % TEST_SEED_STRIDE == 0 for e in data["episodes"])
+    assert np.isfinite(data["summary"]["lawnmower"]["accuracy"])
+    assert "held-out evaluation" in report.read_text().lower()
+
+
+def test_evaluate_without_an_actor_says_how_to_make_one(tmp_path) -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "cli.main", "evaluate", "--checkpoint", str(tmp_path / "x.pt")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert out.returncode == 1
+    assert "scancloud train" in out.stdout
