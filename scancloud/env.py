@@ -15,8 +15,9 @@ exactly as the ingest picks a real cart's frames. Every ``I`` steps
 (:attr:`~scancloud.rewards.RewardWeights.interval`) the RoI/classification
 (:func:`scancloud.analysis.analyse_cloud` with the shipped classifier) runs on the cloud so far;
 the reward is Algorithm 1's (:func:`scancloud.rewards.combine_rewards`). The battery pays for
-distance and shots. The episode ends (``terminated``) when the battery is empty or an analysis
-names an object with confidence ``r_sc`` at least :attr:`EnvConfig.confidence_stop`, and is
+distance and shots. The episode ends (``terminated``) when the battery is empty or the
+classification settled (:func:`classification_settled`: consecutive analyses named the same
+object, each with confidence ``r_sc`` at least :attr:`EnvConfig.confidence_stop`), and is
 truncated after :attr:`EnvConfig.max_steps` steps.
 
 The observation is :func:`scancloud.observation.build_observation`'s, the function the live
@@ -100,7 +101,10 @@ class EnvConfig:
     weights : RewardWeights
         Algorithm 1's weights and the analysis period ``I`` in steps.
     confidence_stop : float
-        An analysis naming an object with ``r_sc`` at least this ends the episode.
+        The episode ends once ``confirmations`` consecutive analyses named the same object
+        class, each with ``r_sc`` at least this (:func:`classification_settled`).
+    confirmations : int
+        How many: one analysis of a small partial cloud can be confidently wrong.
     finish_bonus : float
         Reward added on that early end (see :class:`SurveyEnv` on the reward).
     battery : Battery
@@ -123,6 +127,7 @@ class EnvConfig:
     max_stacks: int = 8
     weights: RewardWeights = field(default_factory=lambda: RewardWeights(interval=10))
     confidence_stop: float = 0.7
+    confirmations: int = 2
     finish_bonus: float = 10.0
     battery: Battery = field(default_factory=Battery)
     observation: ObservationConfig = field(default_factory=ObservationConfig)
@@ -243,6 +248,36 @@ def ascan_positions(
     n = max(1, round(math.dist(start, end) / spacing_m))
     f = np.arange(1, n + 1) / n
     return start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1])
+
+
+def classification_settled(
+    analyses: list[tuple[str | None, float]], confidence: float, confirmations: int
+) -> bool:
+    """Whether the last ``confirmations`` analyses named one object class, each confidently.
+
+    Parameters
+    ----------
+    analyses : list of (label, r_sc)
+        The analyses so far, oldest first.
+    confidence : float
+        Least ``r_sc`` of each.
+    confirmations : int
+        How many consecutive analyses must agree.
+
+    Examples
+    --------
+    >>> classification_settled([("pipe", 0.9), ("T", 0.8), ("T", 0.75)], 0.7, 2)
+    True
+    >>> classification_settled([("none", 0.99), ("none", 0.99)], 0.7, 2)
+    False
+    """
+    if confirmations < 1 or len(analyses) < confirmations:
+        return False
+    last = analyses[-confirmations:]
+    label = last[0][0]
+    return label not in (None, ShapeClass.NONE.value) and all(
+        name == label and r >= confidence for name, r in last
+    )
 
 
 def start_pose(area: Area, rng: np.random.Generator) -> tuple[float, float, float]:
@@ -378,6 +413,7 @@ class SurveyEnv(gym.Env):
         self.r_sc = 0.0
         self.r_roi = 0.0
         self.predicted: str | None = None
+        self.analyses: list[tuple[str | None, float]] = []
         self.roi_iou = 0.0
 
     def cloud(self) -> tuple[np.ndarray, ...]:
@@ -468,6 +504,7 @@ class SurveyEnv(gym.Env):
         self.r_sc = float(pred.confidence)
         self.r_roi = float(result.roi.r_roi)
         self.predicted = str(pred.label)
+        self.analyses.append((self.predicted, self.r_sc))
         box = result.roi.box
         self.roi_iou = plan_iou(
             None if box is None else (box[0][0], box[0][1], box[1][0], box[1][1]),
@@ -498,10 +535,8 @@ class SurveyEnv(gym.Env):
         reward, self.carried = combine_rewards(
             [r_amp], [analysed], [r_sc], [r_roi], self.cfg.weights, self.carried
         )
-        confident = (
-            analysed
-            and self.predicted != ShapeClass.NONE.value
-            and self.r_sc >= self.cfg.confidence_stop
+        confident = analysed and classification_settled(
+            self.analyses, self.cfg.confidence_stop, self.cfg.confirmations
         )
         if confident:
             reward = reward + self.cfg.finish_bonus

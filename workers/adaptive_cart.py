@@ -9,7 +9,8 @@ moves as :mod:`scancloud.env` moves (:func:`~scancloud.env.decode_action`,
 :func:`~scancloud.env.move`, :func:`~scancloud.env.ascan_positions`), simulates the A-scans of
 the move and publishes them as one frame, then waits until the service stored them, so the
 next observation sees their points. It stops when the battery is empty, after ``max_steps``,
-or when the latest analysis names an object with confidence at least ``confidence_stop``.
+or when the classification settled (:func:`scancloud.env.classification_settled` over the RoI
+worker's analyses, the environment's rule).
 The RoI worker posts the analyses and the rewards, per A-scan, as for any cart.
 """
 
@@ -30,6 +31,7 @@ from clients.stream import CartPublisher, open_session
 from scancloud.env import (
     EnvConfig,
     ascan_positions,
+    classification_settled,
     decode_action,
     move,
     scene_for_seed,
@@ -38,7 +40,7 @@ from scancloud.env import (
 from scancloud.forward import simulate_ascans
 from scancloud.labels import SHAPES
 from scancloud.observation import build_observation
-from scancloud.scene import Scene, ShapeClass, default_scene
+from scancloud.scene import Scene, default_scene
 from schemas.api import AnalysisPublic
 from schemas.frames import AscanFrame
 from workers.simulator import SimulatorSettings, stored_count, survey_body
@@ -55,7 +57,7 @@ class AdaptiveCartSettings(SimulatorSettings):
         default=None, description="survey the scene of this seed (default: the medium's default)"
     )
     confidence_stop: float = Field(
-        default=0.7, ge=0, description="stop once an analysis names an object this confidently"
+        default=0.7, ge=0, description="stop once analyses name one object this confidently"
     )
     step_timeout_s: float = Field(
         default=30.0, gt=0, description="wait (at most) for a move's A-scans to be stored"
@@ -159,16 +161,15 @@ def run(
             if not pub.wait_for_subscriber(timeout_s=30.0):
                 raise RuntimeError(f"no ingest subscribed within 30 s at {settings.zenoh_connect}")
             last_first_seq, analysis_id, since = seq, None, 0
+            seen: list[tuple[str | None, float]] = []
             for step in range(settings.max_steps):
                 cloud.update()
                 analysis = api.latest_analysis(settings.survey)
                 if analysis is not None and analysis.id != analysis_id:
                     analysis_id, since = analysis.id, 0
                     report.label, report.confidence = analysis.label, float(analysis.r_sc or 0)
-                    if (
-                        analysis.label not in (None, ShapeClass.NONE.value)
-                        and report.confidence >= settings.confidence_stop
-                    ):
+                    seen.append((report.label, report.confidence))
+                    if classification_settled(seen, settings.confidence_stop, cfg.confirmations):
                         report.stop_reason = "confident classification"
                         break
                 probs, r_sc, r_roi = analysis_view(analysis)
