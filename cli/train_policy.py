@@ -84,6 +84,7 @@ def report_markdown(
         ]
     lines += [
         "",
+        f"The saved actor is that of the best evaluation (step {history.best_step}).",
         "Held-out comparison against the lawnmower and a random walk: `scancloud evaluate`.",
     ]
     return "\n".join(lines) + "\n"
@@ -98,7 +99,8 @@ def run_policy_training(
     command: str,
     threads: int = 1,
 ) -> History:
-    """Train, save the actor (inference checkpoint) and write the report, JSON and plot."""
+    """Train, keep the best evaluation's actor (an inference checkpoint) at ``out``, and write
+    the report, its JSON and the returns plot."""
     import torch
 
     torch.set_num_threads(threads)
@@ -119,9 +121,8 @@ def run_policy_training(
             note = f"eval {h.eval_returns[-1]:.1f}" if h.eval_returns else ""
             bar.update(task, completed=h.steps, note=note)
 
-        history = train_survey_policy(steps, seed, env_cfg, progress)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    history.agent.save(out, actor_only=True)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        history = train_survey_policy(steps, seed, env_cfg, progress, best_path=out)
     report_dir.mkdir(parents=True, exist_ok=True)
     plot = report_dir / "policy_returns.png"
     plot_returns(history, plot)
@@ -136,6 +137,7 @@ def run_policy_training(
         "updates_per_s": history.updates_per_s,
         "eval_steps": history.eval_steps,
         "eval_returns": history.eval_returns,
+        "best_step": history.best_step,
         "episode_steps": history.episode_steps,
         "episode_returns": history.episode_returns,
     }

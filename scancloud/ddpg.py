@@ -539,6 +539,10 @@ class History:
     """Time spent in :meth:`DDPGAgent.update` (sampling included)."""
     eval_s: float = field(default=0.0, compare=False)
     """Time spent in evaluations."""
+    eval_seed: int | None = None
+    """Seed of every evaluation's first episode (each evaluation replays the same episodes)."""
+    best_step: int | None = None
+    """Step of the best evaluation (set when :func:`train` was given ``best_path``)."""
     agent: DDPGAgent | None = field(default=None, compare=False, repr=False)
     """The trained agent (not compared: two histories are equal when their records are)."""
 
@@ -566,6 +570,7 @@ def train(
     eval_env: gym.Env | None = None,
     progress: Callable[[History], None] | None = None,
     checkpoint_path: str | Path | None = None,
+    best_path: str | Path | None = None,
 ) -> History:
     """Train a DDPG agent on ``env`` for ``cfg.total_steps`` environment steps.
 
@@ -588,6 +593,9 @@ def train(
     checkpoint_path : str or pathlib.Path, optional
         Where to :meth:`DDPGAgent.save` after each evaluation and at the end.
 
+    best_path : str or pathlib.Path, optional
+        Where to save the actor (an actor-only checkpoint) each time an evaluation's mean
+        return is the best so far; ``history.best_step`` names that evaluation's step.
     Returns
     -------
     History
@@ -604,7 +612,7 @@ def train(
         assert env.spec is not None
         eval_env = gym.make(env.spec)
     buffer = ReplayBuffer(cfg.buffer_size, int(np.prod(obs_space.shape)), agent.action_low.size)
-    history = History(agent=agent)
+    history = History(agent=agent, eval_seed=eval_seed)
     window: list[dict[str, float]] = []
 
     def evaluate() -> None:
@@ -621,6 +629,13 @@ def train(
             window.clear()
         if checkpoint_path is not None:
             agent.save(checkpoint_path)
+        improved = history.eval_returns and (
+            history.best_step is None
+            or history.eval_returns[-1] > max(history.eval_returns[:-1], default=-np.inf)
+        )
+        if best_path is not None and improved:
+            agent.save(best_path, actor_only=True)
+            history.best_step = history.steps
         history.eval_s += time.perf_counter() - t
         history.wall_s = time.perf_counter() - t_start
         if progress is not None:

@@ -107,6 +107,8 @@ class EnvConfig:
         How many: one analysis of a small partial cloud can be confidently wrong.
     finish_bonus : float
         Reward added on that early end (see :class:`SurveyEnv` on the reward).
+    edge_penalty : float
+        Reward taken per share of a commanded move that the area's edge cut off.
     battery : Battery
         Costs against a full charge of 1.
     observation : ObservationConfig
@@ -129,6 +131,7 @@ class EnvConfig:
     confidence_stop: float = 0.7
     confirmations: int = 2
     finish_bonus: float = 10.0
+    edge_penalty: float = 0.5
     battery: Battery = field(default_factory=Battery)
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     scenes: SceneDistribution = field(default_factory=SceneDistribution)
@@ -360,7 +363,9 @@ class SurveyEnv(gym.Env):
     patch of ground is empty as that an object is a pipe, and paying for that confidence
     pays the cart to stay away from echoes. And the early end on a confident classification
     adds :attr:`EnvConfig.finish_bonus`: without it, ending early forfeits the carried ``C``
-    of every remaining step, so finishing the job would be penalised.
+    of every remaining step, so finishing the job would be penalised. A move cut short by the
+    area's edge costs :attr:`EnvConfig.edge_penalty` times the share cut off (a first actor
+    trained without it settled on driving into an edge, where nothing is found).
 
     Parameters
     ----------
@@ -521,7 +526,9 @@ class SurveyEnv(gym.Env):
             raise ValueError(f"action must be 3 finite numbers, got {action!r}")
         self.heading, speed, stacks = decode_action(a, self.cfg)
         start = self.xy
-        self.xy = move(self.scene.area, start, self.heading, speed * self.cfg.step_s)
+        commanded = speed * self.cfg.step_s
+        self.xy = move(self.scene.area, start, self.heading, commanded)
+        edge_share = 1.0 - math.dist(start, self.xy) / commanded
         r_amp = self._record(start, self.xy, stacks)
         self.steps += 1
         self.since_analysis += 1
@@ -540,9 +547,10 @@ class SurveyEnv(gym.Env):
         )
         if confident:
             reward = reward + self.cfg.finish_bonus
+        reward = reward - self.cfg.edge_penalty * edge_share
         terminated = bool(confident or self.battery <= 0.0)
         truncated = bool(not terminated and self.steps >= self.cfg.max_steps)
-        info = self._info() | {"analysed": analysed, "r_amp": r_amp}
+        info = self._info() | {"analysed": analysed, "r_amp": r_amp, "edge_share": edge_share}
         return self._observation(), float(reward[0]), terminated, truncated, info
 
 

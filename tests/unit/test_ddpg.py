@@ -197,6 +197,21 @@ def test_seeded_training_reproduces_exactly(tmp_path: Path) -> None:
     )
 
 
+def test_best_evaluation_actor_is_kept(tmp_path: Path) -> None:
+    cfg = replace(SMALL, total_steps=1200, eval_every=200, eval_episodes=2)
+    best = tmp_path / "best.pt"
+    h = train(cfg, gym.make("Pendulum-v1"), np.random.default_rng(4), best_path=best)
+    k = int(np.argmax(h.eval_returns))
+    assert h.best_step == h.eval_steps[k]
+    kept = DDPGAgent.load(best, device="cpu", actor_only=True)
+    env = gym.make("Pendulum-v1")
+    # the kept actor replays that evaluation exactly (same episodes, no noise)
+    again = evaluate_policy(kept, env, cfg.eval_episodes, seed=h.eval_seed)
+    assert again.mean() == pytest.approx(h.eval_returns[k], rel=1e-5)
+    assert k != len(h.eval_returns) - 1  # this run's best is not its last actor
+    assert evaluate_policy(h.agent, env, cfg.eval_episodes, h.eval_seed).mean() != again.mean()
+
+
 def test_learns_the_optimal_action_of_a_bandit() -> None:
     cfg = DDPGConfig(
         hidden=(32, 32),

@@ -136,6 +136,7 @@ def test_rewards_follow_algorithm_1() -> None:
         else:
             assert not info["analysed"]
             expected = 2.0 * info["r_amp"] + carried
+        expected -= env.cfg.edge_penalty * info["edge_share"]
         assert reward == pytest.approx(expected)
 
 
@@ -294,3 +295,12 @@ def test_doctests() -> None:
 
     assert doctest.testmod(scancloud.env).failed == 0
     assert doctest.testmod(scancloud.observation).failed == 0
+
+
+def test_a_move_cut_by_the_edge_is_penalised(env: SurveyEnv) -> None:
+    env.reset(seed=0)
+    env.xy, cfg = (3.8, 2.0), env.cfg
+    _, reward, _, _, info = env.step(encode_action(0.0, 0.5, 1, cfg))  # 0.2 of 0.5 m possible
+    assert env.xy == pytest.approx((4.0, 2.0))
+    assert info["edge_share"] == pytest.approx(0.6)
+    assert reward == pytest.approx(info["r_amp"] - cfg.edge_penalty * 0.6)
