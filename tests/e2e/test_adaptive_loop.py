@@ -113,8 +113,10 @@ def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_p
             while time.monotonic() < deadline:
                 rewards = api.rewards(SURVEY, limit=1000).items
                 latest = api.latest_analysis(SURVEY)
-                if rewards and latest is not None and latest.last_point_id >= (
-                    stats.last_point_id or 0
+                if (
+                    rewards
+                    and latest is not None
+                    and latest.last_point_id >= (stats.last_point_id or 0)
                 ):
                     break
                 time.sleep(0.5)

@@ -33,6 +33,33 @@ def scancloud(*args: str, timeout_s: float = 240) -> subprocess.CompletedProcess
     return out
 
 
+def test_up_once_runs_the_adaptive_cart_on_the_shipped_actor(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    out = scancloud(
+        "up",
+        "--once",
+        "--port",
+        str(free_port()),
+        "--zenoh-port",
+        str(free_port()),
+        "--policy-port",
+        str(free_port()),
+        "--data-dir",
+        str(data),
+        "--survey",
+        "adaptivesurvey",
+    )
+    text = " ".join(out.stdout.split())
+    assert "survey adaptivesurvey done" in text
+    assert "every move from the policy server" in text
+    moves = json.loads((data / "adaptivesurvey-moves.json").read_text())
+    assert moves["moves"] and moves["stop_reason"]
+    assert f"{len(moves['moves'])} moves chosen by the policy server" in text
+    stored = int(text.split("A-scans ingested : ")[1].split(" ")[0].replace(",", ""))
+    assert stored == moves["ascans"] == sum(m["ascans"] for m in moves["moves"])
+    assert "RoI analyses" in text and "the latest over" in text, text
+
+
 def test_up_once_streams_a_survey_and_summarises(tmp_path: Path) -> None:
     data = tmp_path / "data"
     out = scancloud(
@@ -48,6 +75,7 @@ def test_up_once_streams_a_survey_and_summarises(tmp_path: Path) -> None:
         "upsurvey",
         "--rate",
         "20000",
+        "--lawnmower",
     )
     text = " ".join(out.stdout.split())
     assert "survey upsurvey done" in text
