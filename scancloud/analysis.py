@@ -97,6 +97,15 @@ class AnalysisConfig:
         equal within noise (85.4 % / 71.0 % with it, 85.9 % / 72.4 % without).
     migration : MigrationConfig
         Grid, aperture and focus threshold of the ``focus`` scope and the focus features.
+    focus_reach_m : float or None
+        Which points the migration focuses (:func:`focus_input`): None, every point of the
+        cloud; a distance, the points within it of the RoI's plan box. The RoI's index sets
+        often cut an object's arms or a pipe's ends, which its hyperbolas still show outside
+        the box. On the same 2,800 simulated clouds (m = 8, 20 epochs, seed 1) held-out
+        full-coverage shape accuracy was 77.1 % focusing the RoI's points alone, 84.4 % within
+        0.5 m of its box and 90.4 % over the whole cloud (partial coverage 61.2 / 70.1 /
+        74.1 %); where the RoI kept less than 80 % of the object's core, the shipped
+        RoI-only classifier was right on 51 % of the clouds, elsewhere on 95 %.
     """
 
     roi: RoiConfig = field(default_factory=RoiConfig)
@@ -428,9 +437,14 @@ def signature_points(roi: RoiResult, amplitude: np.ndarray, scope: str) -> np.nd
 def focus_input(
     roi: RoiResult, x: FloatArray, y: FloatArray, keep: np.ndarray, reach_m: float | None
 ) -> np.ndarray:
-    """Mask of the points the migration focus takes: the signature's points, or (``reach_m``)
-    every point whose plan lies within ``reach_m`` of the RoI's plan box."""
-    if reach_m is None or roi.box is None or roi.n_roi_points < MIN_SIGNATURE_POINTS:
+    """Mask of the points the migration focus takes (:attr:`AnalysisConfig.focus_reach_m`).
+
+    Every point when ``reach_m`` is None; else the points whose plan lies within ``reach_m``
+    of the RoI's plan box, or the signature's points ``keep`` when the RoI is too small.
+    """
+    if reach_m is None:
+        return np.ones(x.size, bool)
+    if roi.box is None or roi.n_roi_points < MIN_SIGNATURE_POINTS:
         return keep
     (x0, y0, _), (x1, y1, _) = roi.box
     return (x >= x0 - reach_m) & (x <= x1 + reach_m) & (y >= y0 - reach_m) & (y <= y1 + reach_m)

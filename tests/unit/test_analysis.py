@@ -369,8 +369,8 @@ def test_analyse_cloud_with_fake_classifier(m: int) -> None:
     assert an.properties == props
     assert props is not None
     assert props.centre_m == pytest.approx((1.0, 1.0), abs=0.02)
-    # the default scope: the migrated RoI's focused cells, weighted by their focus
-    fp, fw = focus_points(x[keep], y[keep], d[keep], a[keep], cfg.migration)
+    # the default scope: the migrated cloud's focused cells, weighted by their focus
+    fp, fw = focus_points(x, y, d, a, cfg.migration)
     assert fp.shape[0] >= MIN_SIGNATURE_POINTS
     px, py = principal_plan(fp[:, :2], fw).T  # in the plan's principal frame
     want = signature(px, py, fp[:, 2], m, fw, max_points=cfg.max_points)
@@ -432,7 +432,7 @@ def test_focus_input_widens_the_roi_plan_box_by_the_reach() -> None:
     roi = find_roi(x, y, c.depth_m, c.amplitude)
     keep = roi.point_mask
     assert roi.box is not None and 0 < keep.sum() < keep.size
-    assert focus_input(roi, x, y, keep, None) is keep
+    assert focus_input(roi, x, y, keep, None).all()
     (x0, y0, _), (x1, y1, _) = roi.box
     near = focus_input(roi, x, y, keep, 0.5)
     inside = (x >= x0 - 0.5) & (x <= x1 + 0.5) & (y >= y0 - 0.5) & (y <= y1 + 0.5)
