@@ -32,6 +32,7 @@ from scancloud.analysis import (
     analyse_cloud,
     analysis_config,
     described_signature,
+    focus_input,
 )
 from scancloud.clouds import survey_cloud
 from scancloud.migration import focus_points
@@ -141,6 +142,7 @@ def measure(
     result = analyse_cloud(x, y, d, a, config, classifier)
     use_roi = result.roi.n_roi_points >= MIN_SIGNATURE_POINTS
     keep = result.roi.point_mask if use_roi else np.ones(x.size, bool)
+    near = focus_input(result.roi, x, y, keep, config.focus_reach_m)
     sig, scalars = result.signature, result.scalars
     extra = {}
     if all_threads is not None:
@@ -163,7 +165,7 @@ def measure(
         "roi": _stats(_times(lambda: find_roi(x, y, d, a, config.roi), repeats)),
         "focus": _stats(
             _times(
-                lambda: focus_points(x[keep], y[keep], d[keep], a[keep], config.migration),
+                lambda: focus_points(x[near], y[near], d[near], a[near], config.migration),
                 repeats,
             )
         ),
@@ -208,7 +210,7 @@ def main(console: Console, quick: bool = False) -> dict:
     labels = {
         "full": "one analysis (RoI + signature + CNN)",
         "roi": "  RoI alone (find_roi)",
-        "focus": "  migration focus of the RoI (focus_points)",
+        "focus": "  migration focus (focus_points, the points focus_input takes)",
         "signature": f"  3DmFV signature ({config.signature_scope} points)",
         "cnn": "  CNN inference",
         "cnn_all_threads": f"  CNN inference with {more} torch threads",
