@@ -26,15 +26,10 @@ the health endpoint's.
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import httpx
@@ -49,129 +44,14 @@ from bench._procs import (
     percentiles_ms,
     print_machine,
 )
-from clients.local_service import LOOPBACK, free_port
+from clients.local_service import LocalPolicyServer, ServiceExitedError
 
 ROUNDS = 2
 BATCH = 256
 TARGET_P99_MS = 10.0
 TARGET_RATE_SHARE = 0.5
-READY_TIMEOUT_S = 60.0
 _BODIES = 64  # distinct single-observation bodies, cycled
 _JSON = {"content-type": "application/json"}
-
-
-class PolicyServer:
-    """``python -m service.policy.main`` as a child on a loopback port, its output on file.
-
-    Parameters
-    ----------
-    checkpoint : Path
-        The DDPG checkpoint it serves.
-    log_path : Path
-        File for the child's output (stdout and stderr).
-    env : mapping, optional
-        Extra environment (``SCANCLOUD_POLICY_*`` settings).
-    port : int, optional
-        A free port is picked when omitted.
-    """
-
-    def __init__(
-        self,
-        checkpoint: Path,
-        log_path: Path,
-        env: Mapping[str, str] | None = None,
-        port: int | None = None,
-    ) -> None:
-        self.checkpoint = Path(checkpoint)
-        self.log_path = Path(log_path)
-        self.env = dict(env or {})
-        self.port = port or free_port()
-        self.proc: subprocess.Popen | None = None
-
-    @property
-    def url(self) -> str:
-        return f"http://{LOOPBACK}:{self.port}"
-
-    @property
-    def alive(self) -> bool:
-        return self.proc is not None and self.proc.poll() is None
-
-    def start(self) -> PolicyServer:
-        env = {
-            **os.environ,
-            "PYTHONUNBUFFERED": "1",
-            "SCANCLOUD_POLICY_CHECKPOINT": str(self.checkpoint),
-            "SCANCLOUD_POLICY_HOST": LOOPBACK,
-            "SCANCLOUD_POLICY_PORT": str(self.port),
-            **self.env,
-        }
-        with self.log_path.open("ab") as log:
-            self.proc = subprocess.Popen(
-                [sys.executable, "-m", "service.policy.main"],
-                env=env,
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-            )
-        return self
-
-    def wait_ready(self, timeout_s: float = READY_TIMEOUT_S) -> float:
-        """Poll ``/v1/health`` until it answers 200; the seconds it took.
-
-        Raises
-        ------
-        BenchError
-            The process exited (its log's last lines are quoted) or was not ready in time.
-        """
-        started = time.monotonic()
-        with httpx.Client(timeout=2.0) as http:
-            while True:
-                if not self.alive:
-                    code = None if self.proc is None else self.proc.returncode
-                    raise BenchError(f"the policy server exited (code {code}){self._tail()}")
-                try:
-                    if http.get(f"{self.url}/v1/health").status_code == 200:
-                        return time.monotonic() - started
-                except httpx.TransportError:
-                    pass
-                if time.monotonic() - started > timeout_s:
-                    raise BenchError(f"the policy server was not ready in {timeout_s:g} s")
-                time.sleep(0.05)
-
-    def stop(self, timeout_s: float = 10.0) -> int | None:
-        """SIGINT (uvicorn shuts down gracefully), SIGKILL after ``timeout_s``; the exit code."""
-        proc = self.proc
-        if proc is not None and proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout_s)
-        return None if proc is None else proc.returncode
-
-    def log_tail(self, lines: int = 30) -> str:
-        try:
-            text = self.log_path.read_text(errors="replace")
-        except OSError:
-            return ""
-        return "\n".join(text.splitlines()[-lines:])
-
-    def _tail(self) -> str:
-        tail = self.log_tail()
-        return f"; log {self.log_path}:\n{tail}" if tail else ""
-
-    def __enter__(self) -> PolicyServer:
-        self.start().wait_ready()
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.stop()
 
 
 def survey_checkpoint(path: Path, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -275,7 +155,7 @@ def main(console: Console, quick: bool = False) -> dict:
     with tempfile.TemporaryDirectory(prefix="scancloud-bench-policy-") as tmp:
         checkpoint = Path(tmp) / "policy.pt"
         low, high = survey_checkpoint(checkpoint)
-        server = PolicyServer(checkpoint, Path(tmp) / "policy-server.log")
+        server = LocalPolicyServer(checkpoint, Path(tmp) / "policy-server.log")
         try:
             started = server.start().wait_ready()
             with httpx.Client(base_url=server.url) as http:
@@ -288,7 +168,7 @@ def main(console: Console, quick: bool = False) -> dict:
                 soft_wrap=True,
             )
             r = measure(server.url, low, high, quick)
-        except (BenchError, httpx.HTTPError) as exc:
+        except (ServiceExitedError, httpx.HTTPError) as exc:
             tail = server.log_tail()
             raise BenchError(f"bench policy: {exc}\n--- server log ---\n{tail}") from None
         finally:

@@ -19,8 +19,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 import scancloud
-from clients.local_service import LocalService
-from clients.policy import PolicyClient
+from clients.local_service import LocalPolicyServer, LocalService
 from clients.rest import ApiError, ScanCloudClient
 from scancloud.scene import default_scene
 from schemas.api import AnalysisPublic
@@ -60,28 +59,18 @@ def start_roi_worker(
     return proc, log
 
 
-def start_policy(
-    console: Console, port: int, log_path: Path
-) -> tuple[subprocess.Popen | None, IO[bytes] | None, str]:
-    """The policy server on the shipped actor, or None (with a warning) without one."""
-    url = f"http://127.0.0.1:{port}"
+def start_policy(console: Console, port: int, log_path: Path) -> LocalPolicyServer | None:
+    """The policy server on the shipped actor, ready; None (with a warning) without one."""
     if not POLICY_CHECKPOINT.is_file():
         console.print(
             f"[yellow]no actor checkpoint at {POLICY_CHECKPOINT} (make it with `scancloud "
             "train`): the cart runs the lawnmower instead[/yellow]",
             soft_wrap=True,
         )
-        return None, None, url
-    log = log_path.open("ab")
-    proc = spawn(["policy", "--checkpoint", str(POLICY_CHECKPOINT), "--port", str(port)], log)
-    deadline = time.monotonic() + READY_TIMEOUT_S
-    with PolicyClient(url) as client:
-        while not client.ready():
-            if proc.poll() is not None or time.monotonic() > deadline:
-                log.close()
-                raise RuntimeError(f"the policy server did not start (log {log_path})")
-            time.sleep(0.2)
-    return proc, log, url
+        return None
+    server = LocalPolicyServer(POLICY_CHECKPOINT, log_path, port=port).start()
+    server.wait_ready(READY_TIMEOUT_S)
+    return server
 
 
 def wait_analysed(
@@ -137,25 +126,23 @@ def run_up(
         f"[bold]ScanCloud[/bold]: service on {url}, Zenoh on {zenoh_ep}, data in {data_dir}/"
     )
     service = LocalService(data_dir, port=port, zenoh_port=zenoh_port).start()
-    cart = worker = worker_log = policy = policy_log = None
+    cart = worker = worker_log = None
+    policy: LocalPolicyServer | None = None
     worker_log_path = data_dir / "roi-worker.log"
     moves_path = data_dir / f"{survey}-moves.json"
     analyses: list[AnalysisPublic] | None = None
     try:
         service.wait_ready(READY_TIMEOUT_S)
-        policy_url = ""
         if not lawnmower:
-            policy, policy_log, policy_url = start_policy(
-                console, policy_port, data_dir / "policy.log"
-            )
+            policy = start_policy(console, policy_port, data_dir / "policy.log")
         adaptive = policy is not None
         worker, worker_log = start_roi_worker(
             console, url, survey, worker_log_path, ADAPTIVE_EVERY_POINTS if adaptive else None
         )
         common = ["--survey", survey, "--medium", medium, "--url", url, "--zenoh-connect", zenoh_ep]
         if adaptive:
-            console.print(f"adaptive cart: every move from the policy server on {policy_url}")
-            args = ["cart", *common, "--policy-url", policy_url, "--report", str(moves_path)]
+            console.print(f"adaptive cart: every move from the policy server on {policy.url}")
+            args = ["cart", *common, "--policy-url", policy.url, "--report", str(moves_path)]
             total = None
         else:
             args = ["simulate", *common, "--rate", str(rate)]
@@ -188,11 +175,12 @@ def run_up(
     finally:
         if cart is not None:
             stop(cart)
-        for proc, log in ((worker, worker_log), (policy, policy_log)):
-            if proc is not None:
-                stop(proc)
-            if log is not None:
-                log.close()
+        if worker is not None:
+            stop(worker)
+        if worker_log is not None:
+            worker_log.close()
+        if policy is not None:
+            policy.stop()
         service.stop()
 
 

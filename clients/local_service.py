@@ -28,32 +28,29 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-class LocalService:
-    """``scancloud serve`` as a child process, HTTP and Zenoh on loopback ports.
+class LocalProcess:
+    """A server as a child process on a loopback port, ready when ``ready_path`` answers 200.
 
     Parameters
     ----------
-    data_dir : Path
-        The store folder (DuckDB file and ``raw/``).
-    port, zenoh_port : int, optional
-        Free ports are picked when omitted.
+    port : int, optional
+        A free port is picked when omitted.
     log_path : Path, optional
         File for the child's output; None lets it write to this process's terminal.
     env : mapping, optional
         Extra environment (``SCANCLOUD_*`` settings).
     """
 
+    name = "the process"
+    ready_path = "/readyz"
+
     def __init__(
         self,
-        data_dir: Path,
         port: int | None = None,
-        zenoh_port: int | None = None,
         log_path: Path | None = None,
         env: Mapping[str, str] | None = None,
     ) -> None:
-        self.data_dir = Path(data_dir)
         self.port = port or free_port()
-        self.zenoh_port = zenoh_port or free_port()
         self.log_path = log_path
         self.env = dict(env or {})
         self.proc: subprocess.Popen | None = None
@@ -64,62 +61,50 @@ class LocalService:
         return f"http://{LOOPBACK}:{self.port}"
 
     @property
-    def zenoh_endpoint(self) -> str:
-        return f"tcp/{LOOPBACK}:{self.zenoh_port}"
-
-    @property
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
 
-    def start(self) -> LocalService:
-        self.data_dir.mkdir(parents=True, exist_ok=True)
+    def _spawn(self, argv: list[str], env: Mapping[str, str] | None = None) -> None:
+        """Start ``python <argv>`` with this environment plus ``env`` and ``self.env``."""
         out = None
         if self.log_path is not None:
             self._log = self.log_path.open("ab")
             out = self._log
         self.proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "cli.main",
-                "serve",
-                "--host",
-                LOOPBACK,
-                "--port",
-                str(self.port),
-                "--data-dir",
-                str(self.data_dir),
-                "--zenoh-listen",
-                self.zenoh_endpoint,
-            ],
-            env={**os.environ, "PYTHONUNBUFFERED": "1", **self.env},
+            [sys.executable, *argv],
+            env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {}), **self.env},
             stdin=subprocess.DEVNULL,
             stdout=out,
             stderr=subprocess.STDOUT if out else None,
         )
-        return self
 
     def wait_ready(self, timeout_s: float = 60.0) -> float:
-        """Poll ``/readyz`` until it answers 200; returns the seconds it took."""
+        """Poll ``ready_path`` until it answers 200; returns the seconds it took.
+
+        Raises
+        ------
+        ServiceExitedError
+            The child exited, or was not ready in time (the message quotes its log).
+        """
         started = time.monotonic()
         with httpx.Client(timeout=2.0) as http:
             while True:
                 if not self.alive:
                     code = None if self.proc is None else self.proc.returncode
-                    raise ServiceExitedError(f"the service exited (code {code}){self._tail()}")
+                    raise ServiceExitedError(f"{self.name} exited (code {code}){self._tail()}")
                 try:
-                    if http.get(f"{self.url}/readyz").status_code == 200:
+                    if http.get(f"{self.url}{self.ready_path}").status_code == 200:
                         return time.monotonic() - started
                 except httpx.TransportError:
                     pass
                 if time.monotonic() - started > timeout_s:
                     raise ServiceExitedError(
-                        f"the service was not ready in {timeout_s:g} s{self._tail()}"
+                        f"{self.name} was not ready in {timeout_s:g} s{self._tail()}"
                     )
                 time.sleep(0.05)
 
     def stop(self, kill: bool = False, timeout_s: float = 30.0) -> int | None:
-        """SIGINT (graceful: the ingest flushes) or SIGKILL; SIGKILL after the timeout."""
+        """SIGINT (graceful) or SIGKILL; SIGKILL after the timeout. The exit code."""
         proc = self.proc
         if proc is not None and proc.poll() is None:
             proc.send_signal(signal.SIGKILL if kill else signal.SIGINT)
@@ -145,3 +130,103 @@ class LocalService:
     def _tail(self) -> str:
         tail = self.log_tail()
         return f"; log {self.log_path}:\n{tail}" if tail else ""
+
+
+class LocalService(LocalProcess):
+    """``scancloud serve`` as a child process, HTTP and Zenoh on loopback ports.
+
+    Parameters
+    ----------
+    data_dir : Path
+        The store folder (DuckDB file and ``raw/``).
+    port, zenoh_port : int, optional
+        Free ports are picked when omitted.
+    log_path : Path, optional
+        File for the child's output; None lets it write to this process's terminal.
+    env : mapping, optional
+        Extra environment (``SCANCLOUD_*`` settings).
+    """
+
+    name = "the service"
+
+    def __init__(
+        self,
+        data_dir: Path,
+        port: int | None = None,
+        zenoh_port: int | None = None,
+        log_path: Path | None = None,
+        env: Mapping[str, str] | None = None,
+    ) -> None:
+        super().__init__(port, log_path, env)
+        self.data_dir = Path(data_dir)
+        self.zenoh_port = zenoh_port or free_port()
+
+    @property
+    def zenoh_endpoint(self) -> str:
+        return f"tcp/{LOOPBACK}:{self.zenoh_port}"
+
+    def start(self) -> LocalService:
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        self._spawn(
+            [
+                "-m",
+                "cli.main",
+                "serve",
+                "--host",
+                LOOPBACK,
+                "--port",
+                str(self.port),
+                "--data-dir",
+                str(self.data_dir),
+                "--zenoh-listen",
+                self.zenoh_endpoint,
+            ]
+        )
+        return self
+
+
+class LocalPolicyServer(LocalProcess):
+    """The policy server (``python -m service.policy.main``) as a child on a loopback port.
+
+    Parameters
+    ----------
+    checkpoint : Path
+        The DDPG actor it serves.
+    log_path : Path, optional
+        File for the child's output.
+    env : mapping, optional
+        Extra environment (``SCANCLOUD_POLICY_*`` settings).
+    port : int, optional
+        A free port is picked when omitted.
+    """
+
+    name = "the policy server"
+    ready_path = "/v1/health"
+
+    def __init__(
+        self,
+        checkpoint: Path,
+        log_path: Path | None = None,
+        env: Mapping[str, str] | None = None,
+        port: int | None = None,
+    ) -> None:
+        super().__init__(port, log_path, env)
+        self.checkpoint = Path(checkpoint)
+
+    def start(self) -> LocalPolicyServer:
+        self._spawn(
+            ["-m", "service.policy.main"],
+            {
+                "SCANCLOUD_POLICY_CHECKPOINT": str(self.checkpoint),
+                "SCANCLOUD_POLICY_HOST": LOOPBACK,
+                "SCANCLOUD_POLICY_PORT": str(self.port),
+            },
+        )
+        return self
+
+    def __enter__(self) -> LocalPolicyServer:
+        self.start().wait_ready()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

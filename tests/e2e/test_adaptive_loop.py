@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from bench.policy import PolicyServer
+from clients.local_service import LocalPolicyServer
 from clients.policy import PolicyClient
 from clients.rest import ScanCloudClient
 from scancloud.ddpg import DDPGAgent, DDPGConfig
@@ -38,7 +38,7 @@ def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_p
     svc = service_factory(tmp_path / "data")
     ckpt = tmp_path / "actor.pt"
     _actor(ckpt)
-    policy = PolicyServer(ckpt, tmp_path / "policy.log").start()
+    policy = LocalPolicyServer(ckpt, tmp_path / "policy.log").start()
     worker = None
     try:
         policy.wait_ready()

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from bench.policy import PolicyServer
+from clients.local_service import LocalPolicyServer
 from scancloud.ddpg import DDPGAgent, DDPGConfig
 from scancloud.observation import ObservationConfig, observation_bounds, observation_layout
 
@@ -78,7 +78,7 @@ def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Served]:
         "SCANCLOUD_POLICY_MAX_BATCH": str(MAX_BATCH),
         "SCANCLOUD_POLICY_RELOAD_POLL_S": str(POLL_S),
     }
-    server = PolicyServer(serving, tmp / "policy.log", env=env).start()
+    server = LocalPolicyServer(serving, tmp / "policy.log", env=env).start()
     try:
         server.wait_ready()
         with httpx.Client(base_url=server.url, timeout=10.0) as http:
