@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,6 +15,24 @@ from scancloud.wavelet import ricker
 from schemas.frames import AscanFrame
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def run_cli(
+    *args: str, timeout_s: float = 600, expect: int | None = 0
+) -> subprocess.CompletedProcess:
+    """``scancloud <args>`` as a user runs it (from the repository); asserts the exit code
+    ``expect`` (None: any)."""
+    out = subprocess.run(
+        [sys.executable, "-m", "cli.main", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        check=False,
+    )
+    if expect is not None:
+        assert out.returncode == expect, out.stdout + out.stderr
+    return out
 
 
 @pytest.fixture

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import duckdb
@@ -15,22 +14,13 @@ from clients.local_service import free_port
 from clients.rest import ScanCloudClient
 from schemas.api import SurveyCreate
 from schemas.frames import encode_frame
-from tests.conftest import REPO, make_frame
+from tests.conftest import make_frame, run_cli
 
 pytestmark = pytest.mark.e2e
 
 
 def scancloud(*args: str, timeout_s: float = 240) -> subprocess.CompletedProcess:
-    out = subprocess.run(
-        [sys.executable, "-m", "cli.main", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=timeout_s,
-        check=False,
-    )
-    assert out.returncode == 0, out.stdout + out.stderr
-    return out
+    return run_cli(*args, timeout_s=timeout_s)
 
 
 def test_up_once_runs_the_adaptive_cart_on_the_shipped_actor(tmp_path: Path) -> None:
@@ -105,14 +95,8 @@ def test_sql_and_export_through_the_service_and_from_the_file(
     sql = "SELECT count(*) AS n FROM v_points WHERE survey_id = 's1'"
     online = json.loads(scancloud("sql", sql, "--url", svc.url, "--json").stdout)
     assert online["rows"] == [[n_points]]
-    refused = subprocess.run(
-        [sys.executable, "-m", "cli.main", "sql", "DROP TABLE points", "--url", svc.url],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert refused.returncode == 2 and "SELECT" in refused.stdout
+    refused = run_cli("sql", "DROP TABLE points", "--url", svc.url, expect=2)
+    assert "SELECT" in refused.stdout
     scancloud("export", "--survey", "s1", "--out", str(tmp_path / "online"), "--url", svc.url)
     svc.stop()
     dead_url = f"http://127.0.0.1:{free_port()}"

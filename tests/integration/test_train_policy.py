@@ -3,32 +3,17 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 
 from scancloud.ddpg import DDPGAgent
 from scancloud.env import TEST_SEED_STRIDE, SurveyEnv
-from tests.conftest import REPO
-
-
-def _cli(*args: str, timeout_s: float = 600) -> subprocess.CompletedProcess:
-    out = subprocess.run(
-        [sys.executable, "-m", "cli.main", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=timeout_s,
-        check=False,
-    )
-    assert out.returncode == 0, out.stdout + out.stderr
-    return out
+from tests.conftest import run_cli
 
 
 def test_train_then_evaluate(tmp_path) -> None:
     actor, reports = tmp_path / "policy.pt", tmp_path / "results"
-    _cli(
+    run_cli(
         "train", "--steps", "400", "--seed", "3", "--out", str(actor), "--report-dir", str(reports)
     )
     agent = DDPGAgent.load(actor, device="cpu", actor_only=True)
@@ -43,7 +28,7 @@ def test_train_then_evaluate(tmp_path) -> None:
     assert "scancloud train --steps 400 --seed 3" in (reports / "policy_training.md").read_text()
 
     report = tmp_path / "evaluation.md"
-    out = _cli("evaluate", "--scenes", "2", "--checkpoint", str(actor), "--report", str(report))
+    out = run_cli("evaluate", "--scenes", "2", "--checkpoint", str(actor), "--report", str(report))
     assert "of the lawnmower's A-scans to a correct class" in out.stdout
     data = json.loads(report.with_suffix(".json").read_text())
     assert set(data["summary"]) == {"ddpg", "lawnmower", "random_walk"}
@@ -54,13 +39,5 @@ def test_train_then_evaluate(tmp_path) -> None:
 
 
 def test_evaluate_without_an_actor_says_how_to_make_one(tmp_path) -> None:
-    out = subprocess.run(
-        [sys.executable, "-m", "cli.main", "evaluate", "--checkpoint", str(tmp_path / "x.pt")],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert out.returncode == 1
+    out = run_cli("evaluate", "--checkpoint", str(tmp_path / "x.pt"), timeout_s=120, expect=1)
     assert "scancloud train" in out.stdout
