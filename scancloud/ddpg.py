@@ -7,11 +7,27 @@ loop on any Gymnasium environment with Box observation and Box action spaces and
 :class:`History`; every random draw comes from the ``numpy.random.Generator`` it is given, so a
 seeded run on CPU reproduces exactly.
 
+Given a demonstrator (any ``obs -> action`` callable), :func:`train` learns from
+demonstrations as Nair et al. [2]_ do: the demonstrator's transitions fill a buffer of their own
+that is never overwritten, the critic learns from both buffers, and the actor's loss adds a
+behaviour-cloning term on the demonstrations, kept only where the critic rates the
+demonstrated action above the actor's (the Q-filter). Pre-training updates on the
+demonstrations alone come first (as in DDPGfD [3]_; the actor imitates, unfiltered, while the
+critic learns the demonstrator's values); exploration then starts from the demonstrated
+behaviour instead of a random one.
+
 References
 ----------
 .. [1] T. P. Lillicrap, J. J. Hunt, A. Pritzel, N. Heess, T. Erez, Y. Tassa, D. Silver and
        D. Wierstra, "Continuous control with deep reinforcement learning", arXiv:1509.02971,
        2015.
+.. [2] A. Nair, B. McGrew, M. Andrychowicz, W. Zaremba and P. Abbeel, "Overcoming exploration
+       in reinforcement learning with demonstrations", ICRA 2018, arXiv:1709.10089.
+.. [3] M. Vecerik, T. Hester, J. Scholz, F. Wang, O. Pietquin, B. Piot, N. Heess,
+       T. Rothoerl, T. Lampe and M. Riedmiller, "Leveraging demonstrations for deep
+       reinforcement learning on robotics problems with sparse rewards", arXiv:1707.08817, 2017.
+.. [4] S. Ross, G. Gordon and D. Bagnell, "A reduction of imitation learning and structured
+       prediction to no-regret online learning", AISTATS 2011.
 """
 
 from __future__ import annotations
@@ -29,6 +45,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
+
+from scancloud.collector import ActorSpec, Chunk, ChunkCollector, LocalCollector
 
 CHECKPOINT_FORMAT = "scancloud.ddpg"
 CHECKPOINT_VERSION = 1
@@ -74,6 +92,22 @@ class DDPGConfig:
     """Episodes of one evaluation."""
     device: str = "auto"
     """Torch device: ``"auto"`` is CUDA when available, else CPU."""
+    demo_steps: int = 0
+    """Environment steps of the demonstrator recorded before learning (with a demonstrator
+    given to :func:`train`; they replace the random warm-up)."""
+    pretrain_updates: int = 0
+    """Gradient updates on the demonstrations alone before the first exploring step."""
+    bc_weight: float = 0.0
+    """Weight of the Q-filtered behaviour-cloning term of the actor's loss (0: off)."""
+    collect_chunk: int = 0
+    """0: the serial loop (each step, then its updates). ``k > 0``: the environment steps
+    in a child process (:class:`scancloud.collector.ChunkCollector`) ``k`` steps at a time,
+    with the actor's weights as they were when the chunk began, while this process makes the
+    previous chunk's updates: the two cores work at once, the policy acting lags by one chunk,
+    and a seeded run still reproduces (the schedule is fixed, never timed)."""
+    relabel: bool = False
+    """Also ask the demonstrator what it would do in each observation the learner visits,
+    and clone those labels (DAgger [4]_) instead of the demonstrations' own actions."""
 
 
 class Transitions(NamedTuple):
@@ -134,6 +168,21 @@ class ReplayBuffer:
         self.terminated[i] = float(terminated)
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
+
+    def extend(self, rows: Transitions) -> None:
+        """Store many transitions (as :meth:`add` would, one after another), vectorised."""
+        n = len(rows.rewards)
+        if n > self.capacity:
+            rows = Transitions(*(x[n - self.capacity :] for x in rows))
+            n = self.capacity
+        idx = (self.pos + np.arange(n)) % self.capacity
+        self.obs[idx] = rows.obs.reshape(n, -1)
+        self.actions[idx] = rows.actions.reshape(n, -1)
+        self.rewards[idx] = rows.rewards
+        self.next_obs[idx] = rows.next_obs.reshape(n, -1)
+        self.terminated[idx] = rows.terminated
+        self.pos = int((self.pos + n) % self.capacity)
+        self.size = min(self.size + n, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> Transitions:
         """``batch_size`` transitions drawn uniformly with replacement.
@@ -332,22 +381,56 @@ class DDPGAgent:
             a = np.clip(a + noise, self.action_low, self.action_high)
         return a.astype(np.float32).reshape(self.action_space.shape)
 
-    def update(self, batch: Transitions) -> dict[str, float]:
+    def update(
+        self,
+        batch: Transitions,
+        demos: Transitions | None = None,
+        imitate: bool = False,
+        labels: Transitions | None = None,
+    ) -> dict[str, float]:
         """One gradient step of the critic, then of the actor, then the soft target updates.
+
+        Parameters
+        ----------
+        batch : Transitions
+            A minibatch of the replay buffer.
+        demos : Transitions, optional
+            A minibatch of demonstrations: the critic and the actor learn from it too, and the
+            actor's loss adds ``cfg.bc_weight`` times its Q-filtered behaviour-cloning term.
+        imitate : bool
+            Pre-training: the actor's loss is the behaviour-cloning term on ``demos`` alone,
+            unfiltered (a critic that has seen only the demonstrated actions extrapolates
+            arbitrarily to others, so neither its gradient nor its filter can be trusted yet).
+        labels : Transitions, optional
+            Observations the learner visited with the demonstrator's action for each (only
+            ``obs`` and ``actions`` are read): the behaviour-cloning term uses them instead of
+            ``demos`` (DAgger's relabelling, so the actor also learns what the demonstrator
+            does in the states its own mistakes lead to).
 
         Notes
         -----
         Critic: minimise :math:`(Q(s, a) - y)^2` with
         :math:`y = r + \\gamma (1 - d) Q'(s', \\mu'(s'))`, ``d`` the terminated flag. Actor:
-        minimise :math:`-Q(s, \\mu(s))`. Targets: :func:`soft_update` with ``cfg.tau``.
+        minimise :math:`-Q(s, \\mu(s))`, plus, on the demonstrations :math:`(s_D, a_D)`,
+        :math:`\\lambda\\,\\mathrm{mean}(\\|\\mu(s_D) - a_D\\|^2 [Q(s_D, a_D) > Q(s_D, \\mu(s_D))])`
+        (Nair et al.'s Q-filter), the Q term then divided by the batch's mean
+        :math:`|Q(s, \\mu(s))|` (Fujimoto and Gu's TD3+BC normalisation, so that ``bc_weight``
+        does not depend on the scale of the rewards). Targets: :func:`soft_update` with
+        ``cfg.tau``.
 
         Returns
         -------
         dict
             ``critic_loss`` (mean squared TD error before the step), ``actor_loss`` and ``q``
-            (mean Q of the batch), floats.
+            (mean Q of the batch), floats; with ``demos`` also ``bc_loss`` and ``bc_share``
+            (the share of demonstrations the Q-filter kept).
         """
         ln = self._require_learner()
+        n_demo = 0 if demos is None else len(demos.obs)
+        if demos is not None:
+            batch = Transitions(
+                *(np.concatenate([b, d]) for b, d in zip(batch, demos, strict=True))
+            )
         obs, actions, rewards, next_obs, terminated = (
             torch.as_tensor(x, device=self.device) for x in batch
         )
@@ -360,7 +443,31 @@ class DDPGAgent:
         critic_loss.backward()
         ln.critic_opt.step()
 
-        actor_loss = -ln.critic(obs, self.actor(obs)).mean()
+        mu = self.actor(obs)
+        q_mu = ln.critic(obs, mu)
+        actor_loss = -q_mu.mean()
+        extra: dict[str, float] = {}
+        if imitate and not n_demo:
+            raise ValueError("imitate=True needs demonstrations")
+        if n_demo and (self.cfg.bc_weight > 0 or imitate):
+            if labels is None:
+                bc_obs, bc_actions = obs[-n_demo:], actions[-n_demo:]
+                bc_mu, bc_q_mu = mu[-n_demo:], q_mu[-n_demo:]
+            else:
+                bc_obs, bc_actions = (
+                    torch.as_tensor(x, device=self.device) for x in (labels.obs, labels.actions)
+                )
+                bc_mu = self.actor(bc_obs)
+                bc_q_mu = ln.critic(bc_obs, bc_mu)
+            with torch.no_grad():
+                keep = (ln.critic(bc_obs, bc_actions) > bc_q_mu).float()
+            if imitate:
+                keep = torch.ones_like(keep)
+            bc_loss = (keep * ((bc_mu - bc_actions) ** 2).sum(dim=-1)).mean()
+            q_scale = q_mu.detach().abs().mean().clamp_min(1e-6)
+            rl_loss = actor_loss / q_scale + self.cfg.bc_weight * bc_loss
+            actor_loss = bc_loss if imitate else rl_loss
+            extra = {"bc_loss": float(bc_loss.detach()), "bc_share": float(keep.mean())}
         ln.actor_opt.zero_grad(set_to_none=True)
         actor_loss.backward()
         ln.actor_opt.step()
@@ -371,7 +478,7 @@ class DDPGAgent:
             "critic_loss": float(critic_loss.detach()),
             "actor_loss": float(actor_loss.detach()),
             "q": float(q.detach().mean()),
-        }
+        } | extra
 
     def state_dict(self) -> dict[str, Any]:
         """The checkpoint dict: format, version, config, space bounds, weights, optimisers.
@@ -539,17 +646,24 @@ class History:
     """Time spent in :meth:`DDPGAgent.update` (sampling included)."""
     eval_s: float = field(default=0.0, compare=False)
     """Time spent in evaluations."""
+    demo_s: float = field(default=0.0, compare=False)
+    """Time spent demonstrating and pre-training (before the first learning step)."""
     eval_seed: int | None = None
     """Seed of every evaluation's first episode (each evaluation replays the same episodes)."""
     best_step: int | None = None
     """Step of the best evaluation (set when :func:`train` was given ``best_path``)."""
+    demo_returns: list[float] = field(default_factory=list)
+    """Returns of the demonstrator's episodes (the last one may be cut by ``demo_steps``)."""
+    pretrain_bc_losses: list[float] = field(default_factory=list)
+    """Mean behaviour-cloning loss of each tenth of the pre-training updates."""
     agent: DDPGAgent | None = field(default=None, compare=False, repr=False)
     """The trained agent (not compared: two histories are equal when their records are)."""
 
     @property
     def steps_per_s(self) -> float:
-        """Environment steps per second of training (evaluations excluded)."""
-        return self.steps / max(self.wall_s - self.eval_s, 1e-12)
+        """Environment steps per second of training (evaluations, demonstrations and
+        pre-training excluded)."""
+        return self.steps / max(self.wall_s - self.eval_s - self.demo_s, 1e-12)
 
     @property
     def updates_per_s(self) -> float:
@@ -571,6 +685,8 @@ def train(
     progress: Callable[[History], None] | None = None,
     checkpoint_path: str | Path | None = None,
     best_path: str | Path | None = None,
+    demonstrator: Callable[[gym.Env], Callable[[np.ndarray], np.ndarray]] | None = None,
+    env_factory: Callable[[], gym.Env] | None = None,
 ) -> History:
     """Train a DDPG agent on ``env`` for ``cfg.total_steps`` environment steps.
 
@@ -583,8 +699,9 @@ def train(
         bootstrapped; one cut by ``truncated`` (a time limit) is.
     rng : numpy.random.Generator
         The run's only source of randomness: the torch initialisation seed, the reset seed
-        of ``env``, the action-space seed (random warm-up actions), the replay samples, the
-        exploration noise and the evaluation seed are all drawn from it.
+        of ``env``, the seed of the exploration noise and random warm-up actions
+        (:mod:`scancloud.collector`), the replay samples and the evaluation seed are all
+        drawn from it.
     eval_env : gymnasium.Env, optional
         Where to evaluate every ``cfg.eval_every`` steps and at the end; by default a new
         instance of ``env.spec`` (no evaluation when ``env`` has no spec).
@@ -596,6 +713,16 @@ def train(
     best_path : str or pathlib.Path, optional
         Where to save the actor (an actor-only checkpoint) each time an evaluation's mean
         return is the best so far; ``history.best_step`` names that evaluation's step.
+    demonstrator : callable, optional
+        ``env -> (obs -> action)``: builds, for the environment it is given, the policy to
+        learn from (see the module docstring). It acts for ``cfg.demo_steps`` steps before
+        learning, then ``cfg.pretrain_updates`` updates learn from its transitions alone, and
+        every later update adds a minibatch of them. Demonstration steps are not counted in
+        ``history.steps``. Picklable (a module-level function) with ``cfg.collect_chunk``.
+    env_factory : callable, optional
+        ``() -> env``, picklable, building an environment like ``env`` in the child process
+        that steps it when ``cfg.collect_chunk > 0`` (``env`` then serves for its spaces).
+
     Returns
     -------
     History
@@ -604,9 +731,8 @@ def train(
     t_start = time.perf_counter()
     obs_space, action_space = _box(env.observation_space), _box(env.action_space)
     # One seeding block: every seed comes from rng.
-    torch_seed, env_seed, space_seed, eval_seed = (int(s) for s in rng.integers(0, 2**31, 4))
+    torch_seed, env_seed, noise_seed, eval_seed = (int(s) for s in rng.integers(0, 2**31, 4))
     agent = DDPGAgent(cfg, obs_space, action_space, seed=torch_seed)
-    action_space.seed(space_seed)
     own_eval = eval_env is None and env.spec is not None
     if own_eval:
         assert env.spec is not None
@@ -641,36 +767,122 @@ def train(
         if progress is not None:
             progress(history)
 
+    parallel = cfg.collect_chunk > 0
+    if parallel and env_factory is None:
+        raise ValueError("collect_chunk > 0 steps a child's environment: give env_factory")
+    if parallel:
+        assert env_factory is not None
+        spec = ActorSpec.from_spaces(obs_space, action_space, cfg.hidden)
+        source: ChunkCollector | LocalCollector = ChunkCollector(
+            env_factory, spec, env_seed, noise_seed, demonstrator
+        )
+    else:
+        source = LocalCollector(env, agent.actor, env_seed, noise_seed, demonstrator)
+
+    def learn(batches: int, demos: ReplayBuffer | None, labels: ReplayBuffer | None) -> None:
+        t = time.perf_counter()
+        for _ in range(batches):
+            demo_batch = None if demos is None else demos.sample(cfg.batch_size, rng)
+            label_batch = None if labels is None else labels.sample(cfg.batch_size, rng)
+            window.append(
+                agent.update(buffer.sample(cfg.batch_size, rng), demo_batch, labels=label_batch)
+            )
+        history.updates += batches
+        history.update_s += time.perf_counter() - t
+
     try:
-        obs, _ = env.reset(seed=env_seed)
-        episode_return = 0.0
-        for step in range(1, cfg.total_steps + 1):
-            if step <= cfg.learning_starts:
-                action = action_space.sample()
-            else:
-                action = agent.act(obs, explore=True, rng=rng)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            buffer.add(obs, action, float(reward), next_obs, terminated)
-            episode_return += float(reward)
-            obs = next_obs
+        demos = labels = None
+        if demonstrator is not None and cfg.demo_steps > 0:
+            t_demo = time.perf_counter()
+            source.start(cfg.demo_steps, "demo")
+            demos = _demonstrations(source.result(), history)
+            _pretrain(agent, demos, cfg, rng, history)
+            if cfg.relabel:  # the demonstrations are labelled already
+                labels = ReplayBuffer(cfg.buffer_size, demos.obs.shape[1], demos.actions.shape[1])
+                labels.extend(Transitions(*(x[: len(demos)] for x in _columns(demos))))
+            history.demo_s = time.perf_counter() - t_demo
+
+        def order(done: int, reset: bool = False) -> None:
+            """Start the chunk after step ``done``: up to the next evaluation or warm-up end."""
+            ends = [cfg.total_steps, done + (cfg.collect_chunk or 1)]
+            if cfg.eval_every > 0:
+                ends.append((done // cfg.eval_every + 1) * cfg.eval_every)
+            if done < cfg.learning_starts:
+                ends.append(cfg.learning_starts)
+            actor = done >= cfg.learning_starts
+            source.start(
+                min(ends) - done,
+                "actor" if actor else "random",
+                agent.actor.state_dict() if actor and parallel else None,
+                cfg.noise_sigma,
+                reset=reset,
+                label=actor and labels is not None,
+            )
+
+        order(0, reset=demos is not None)
+        step = 0
+        while step < cfg.total_steps:
+            chunk = source.result()
+            n = len(chunk.rewards)
+            if parallel and step + n < cfg.total_steps:
+                order(step + n)  # the child steps on with these weights while we learn
+            buffer.extend(Transitions(*chunk[:5]))
+            if labels is not None and chunk.labels is not None:
+                labels.extend(Transitions(chunk.obs, chunk.labels, *chunk[2:5]))
+            for i, ret in chunk.episode_ends:
+                history.episode_steps.append(step + i + 1)
+                history.episode_returns.append(ret)
+            due = [
+                s
+                for s in range(step + 1, step + n + 1)
+                if s > cfg.learning_starts and s % cfg.train_freq == 0
+            ]
+            learn(len(due) * cfg.gradient_steps, demos, labels)
+            step += n
             history.steps = step
-            if terminated or truncated:
-                history.episode_steps.append(step)
-                history.episode_returns.append(episode_return)
-                obs, _ = env.reset()
-                episode_return = 0.0
-            if step > cfg.learning_starts and step % cfg.train_freq == 0:
-                t = time.perf_counter()
-                for _ in range(cfg.gradient_steps):
-                    window.append(agent.update(buffer.sample(cfg.batch_size, rng)))
-                history.updates += cfg.gradient_steps
-                history.update_s += time.perf_counter() - t
             if cfg.eval_every > 0 and step % cfg.eval_every == 0:
                 evaluate()
+            if not parallel and step < cfg.total_steps:
+                order(step)
         if cfg.eval_every <= 0 or cfg.total_steps % cfg.eval_every != 0:
             evaluate()
     finally:
+        source.close()
         if own_eval and eval_env is not None:
             eval_env.close()
     history.wall_s = time.perf_counter() - t_start
     return history
+
+
+def _columns(buffer: ReplayBuffer) -> tuple[np.ndarray, ...]:
+    return buffer.obs, buffer.actions, buffer.rewards, buffer.next_obs, buffer.terminated
+
+
+def _demonstrations(chunk: Chunk, history: History) -> ReplayBuffer:
+    """The demonstrator's chunk as a buffer of its own; its episodes' returns in ``history``."""
+    demos = ReplayBuffer(len(chunk.rewards), chunk.obs.shape[1], chunk.actions.shape[1])
+    demos.extend(Transitions(*chunk[:5]))
+    history.demo_returns.extend(ret for _, ret in chunk.episode_ends)
+    if not chunk.episode_ends or chunk.episode_ends[-1][0] != len(chunk.rewards) - 1:
+        history.demo_returns.append(chunk.open_return)  # the episode the chunk cut off
+    return demos
+
+
+def _pretrain(
+    agent: DDPGAgent,
+    demos: ReplayBuffer,
+    cfg: DDPGConfig,
+    rng: np.random.Generator,
+    history: History,
+) -> None:
+    """``cfg.pretrain_updates`` updates on the demonstrations alone (the actor imitates)."""
+    pretrain_window: list[float] = []
+    t = time.perf_counter()
+    for k in range(cfg.pretrain_updates):
+        batches = demos.sample(cfg.batch_size, rng), demos.sample(cfg.batch_size, rng)
+        pretrain_window.append(agent.update(*batches, imitate=True)["bc_loss"])
+        if (k + 1) % max(1, cfg.pretrain_updates // 10) == 0:
+            history.pretrain_bc_losses.append(float(np.mean(pretrain_window)))
+            pretrain_window.clear()
+    history.updates += cfg.pretrain_updates
+    history.update_s += time.perf_counter() - t

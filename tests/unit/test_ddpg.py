@@ -231,3 +231,136 @@ def test_learns_the_optimal_action_of_a_bandit() -> None:
     assert abs(actions.mean() - 0.6) < 0.1 and np.all(np.abs(actions - 0.6) < 0.2), actions
     assert h.eval_returns[-1] > -0.02  # the untrained actor's is about -0.36
     assert h.critic_losses[-1] < h.critic_losses[0] / 20
+
+
+DEMO = DDPGConfig(
+    hidden=(32, 32),
+    actor_lr=3e-3,
+    critic_lr=3e-3,
+    total_steps=1,
+    learning_starts=0,
+    eval_every=0,
+    eval_episodes=20,
+    device="cpu",
+    demo_steps=300,
+    pretrain_updates=600,
+    bc_weight=1.0,
+)
+
+
+def test_demonstrations_pretrain_the_actor() -> None:
+    env = TargetActionEnv(0.6)
+    h = train(
+        DEMO,
+        env,
+        np.random.default_rng(0),
+        eval_env=TargetActionEnv(0.6),
+        demonstrator=lambda env: lambda obs: np.array([0.6], np.float32),
+    )
+    assert h.agent is not None
+    # one-step episodes: one return per demonstration, each the demonstrator's reward (0)
+    assert len(h.demo_returns) == 300 and max(h.demo_returns) == pytest.approx(0.0, abs=1e-12)
+    assert h.steps == 1 and h.updates == 601  # demonstration steps are not counted as steps
+    assert len(h.pretrain_bc_losses) == 10
+    assert h.pretrain_bc_losses[-1] < h.pretrain_bc_losses[0] / 10
+    obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
+    actions = np.array([h.agent.act(o)[0] for o in obs])
+    assert np.all(np.abs(actions - 0.6) < 0.1), actions  # untrained: ~0
+
+
+def test_q_filter_drops_demonstrations_the_critic_rates_below_the_actor() -> None:
+    # the demonstrator is wrong (-0.6, reward -1.44); learning must leave it for 0.6
+    cfg = replace(DEMO, total_steps=1500, pretrain_updates=100, noise_sigma=0.3)
+    h = train(
+        cfg,
+        TargetActionEnv(0.6),
+        np.random.default_rng(0),
+        eval_env=TargetActionEnv(0.6),
+        demonstrator=lambda env: lambda obs: np.array([-0.6], np.float32),
+    )
+    assert h.agent is not None
+    obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
+    actions = np.array([h.agent.act(o)[0] for o in obs])
+    assert abs(actions.mean() - 0.6) < 0.15, actions
+    ln = h.agent
+    demos = Transitions(
+        obs[:32],
+        np.full((32, 1), -0.6, np.float32),
+        np.full(32, -1.44, np.float32),
+        obs[:32],
+        np.ones(32, np.float32),
+    )
+    out = ln.update(demos, demos)
+    assert out["bc_share"] < 0.1  # the critic now rates -0.6 below the actor's action
+
+
+@pytest.mark.parametrize("relabel", [False, True])
+def test_seeded_training_with_demonstrations_reproduces(relabel: bool) -> None:
+    cfg = replace(DEMO, total_steps=200, pretrain_updates=50, demo_steps=100, relabel=relabel)
+
+    def run(seed: int):
+        return train(
+            cfg,
+            TargetActionEnv(0.6),
+            np.random.default_rng(seed),
+            eval_env=TargetActionEnv(0.6),
+            demonstrator=lambda env: lambda obs: obs[:1] * 0.5,
+        )
+
+    h1, h2 = run(3), run(3)
+    assert h1 == h2 and len(h1.critic_losses) == 1
+
+
+def test_behaviour_cloning_follows_the_labels_when_given() -> None:
+    env = TargetActionEnv()
+    agent = DDPGAgent(DEMO, env.observation_space, env.action_space, seed=0)
+    rng = np.random.default_rng(0)
+    obs = rng.uniform(-1, 1, (32, 2)).astype(np.float32)
+
+    def batch(action: float) -> Transitions:
+        return Transitions(
+            obs,
+            np.full((32, 1), action, np.float32),
+            np.zeros(32, np.float32),
+            obs,
+            np.ones(32, np.float32),
+        )
+
+    for _ in range(300):
+        out = agent.update(batch(0.0), batch(-0.5), imitate=True, labels=batch(0.7))
+    assert out["bc_share"] == 1.0  # pre-training clones unfiltered
+    assert np.allclose([agent.act(o)[0] for o in obs], 0.7, atol=0.05)
+
+
+def test_parallel_collection_reproduces_and_learns() -> None:
+    # the environment steps in a child process, 50 steps a chunk, while the parent learns
+    cfg = DDPGConfig(
+        hidden=(32, 32),
+        actor_lr=3e-3,
+        critic_lr=3e-3,
+        total_steps=1500,
+        learning_starts=100,
+        eval_every=500,
+        eval_episodes=20,
+        device="cpu",
+        collect_chunk=50,
+    )
+
+    def run(seed: int):
+        return train(
+            cfg,
+            TargetActionEnv(0.6),
+            np.random.default_rng(seed),
+            eval_env=TargetActionEnv(0.6),
+            env_factory=TargetActionEnv,
+        )
+
+    h1, h2 = run(0), run(0)
+    assert h1 == h2 and h1.steps == 1500 and h1.updates == 1400
+    assert h1.eval_steps == [500, 1000, 1500] and len(h1.episode_returns) == 1500
+    assert h1.eval_returns[-1] > -0.02  # as the serial loop learns it
+
+
+def test_parallel_collection_needs_an_env_factory() -> None:
+    with pytest.raises(ValueError, match="env_factory"):
+        train(replace(SMALL, collect_chunk=10), TargetActionEnv(), np.random.default_rng(0))
