@@ -1,30 +1,33 @@
 """Environment steps per second of DDPG training on the adaptive survey, periodic RoI included.
 
-The figure is :func:`scancloud.ddpg.train` on ``ScanCloud/Survey-v0`` (the ``scancloud train``
-configuration, learning from the first steps on) in environment steps per second of training,
-evaluations excluded. Baselines measured in the same run: the environment alone under random
-actions (what the learner's updates cost on top of it) and the same number of DDPG updates on
-random transitions (what the environment costs on top of them). Target: at least 300 steps/s on
-2 cores.
+The figure is :func:`scancloud.ddpg.train` on ``ScanCloud/Survey-v0`` in the ``scancloud
+train`` configuration (:data:`scancloud.survey_training.POLICY_CONFIG`: the environment
+stepping in a child process, chunks of 50 steps, while the parent learns; one update of
+replay, demonstration and relabelled minibatches every second step), in environment steps
+per second of learning (evaluations, demonstrations and pre-training excluded). Baselines
+measured in the same run: the same configuration stepping serially in one process, the
+environment alone under random actions (the ceiling of the parallel loop) and the updates
+alone on random transitions. Target: at least 300 steps/s on 2 cores.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
+from functools import partial
 
 import numpy as np
 import torch
 from rich.console import Console
 
 from bench._procs import figures_table, load_avg, machine_info, print_machine
-from scancloud.ddpg import DDPGAgent, DDPGConfig, ReplayBuffer, train
+from scancloud.ddpg import DDPGAgent, DDPGConfig, History, ReplayBuffer, train
 from scancloud.env import EnvConfig, SurveyEnv
-from scancloud.survey_training import POLICY_CONFIG
+from scancloud.survey_training import POLICY_CONFIG, frontier_demonstrator
 
 TARGET_STEPS_PER_S = 300.0
 FULL_STEPS, QUICK_STEPS = 6_000, 1_200
-WARMUP = 500
+DEMO_STEPS, PRETRAIN = 500, 100
 
 
 def env_only(env: SurveyEnv, steps: int, seed: int) -> float:
@@ -40,7 +43,8 @@ def env_only(env: SurveyEnv, steps: int, seed: int) -> float:
 
 
 def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> float:
-    """Updates/s of DDPG alone, on a buffer of random transitions."""
+    """Updates/s of DDPG alone, on a buffer of random transitions (with demonstration and
+    label minibatches from it when ``cfg`` learns from demonstrations)."""
     agent = DDPGAgent(cfg, env.observation_space, env.action_space, seed=seed)
     obs_dim = env.observation_space.shape[0]
     buf = ReplayBuffer(cfg.buffer_size, obs_dim, 3)
@@ -49,8 +53,14 @@ def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> fl
         o = rng.uniform(0, 1, obs_dim).astype(np.float32)
         buf.add(o, rng.uniform(-1, 1, 3).astype(np.float32), float(rng.normal()), o, False)
     t = time.perf_counter()
+    demos = cfg.demo_steps > 0
     for _ in range(updates):
-        agent.update(buf.sample(cfg.batch_size, rng))
+        batch = buf.sample(cfg.batch_size, rng)
+        agent.update(
+            batch,
+            buf.sample(cfg.batch_size, rng) if demos else None,
+            labels=buf.sample(cfg.batch_size, rng) if demos and cfg.relabel else None,
+        )
     return updates / (time.perf_counter() - t)
 
 
@@ -65,25 +75,47 @@ def main(console: Console, quick: bool = False) -> None:
         **{
             **asdict(POLICY_CONFIG),
             "total_steps": steps,
-            "learning_starts": WARMUP,
             "eval_every": 0,
             "eval_episodes": 0,
+            "demo_steps": DEMO_STEPS,
+            "pretrain_updates": PRETRAIN,
         }
     )
-    history = train(cfg, env, np.random.default_rng(0))
+
+    def run(chunk: int) -> History:
+        return train(
+            replace(cfg, collect_chunk=chunk),
+            env,
+            np.random.default_rng(0),
+            demonstrator=frontier_demonstrator,
+            env_factory=partial(SurveyEnv, EnvConfig()),
+        )
+
+    history = run(cfg.collect_chunk)
+    serial = run(0)
     learning = history.steps_per_s
     alone = env_only(env, steps // 2, seed=1)
     upd = updates_only(cfg, env, max(200, steps // 4), seed=2)
     met = "met" if learning >= TARGET_STEPS_PER_S else "NOT met"
     rows = [
-        ["training (env + updates)", f"{learning:.0f} steps/s", f"{history.updates_per_s:.0f}"],
+        [
+            f"training, env in a child process ({cfg.collect_chunk}-step chunks)",
+            f"{learning:.0f} steps/s",
+            f"{history.updates_per_s:.0f}",
+        ],
+        [
+            "training, serial (one process)",
+            f"{serial.steps_per_s:.0f} steps/s",
+            f"{serial.updates_per_s:.0f}",
+        ],
         ["environment alone (random actions)", f"{alone:.0f} steps/s", "-"],
         ["DDPG updates alone", "-", f"{upd:.0f}"],
     ]
     console.print(
         figures_table(
-            f"{steps} steps ({WARMUP} warm-up), analysis every {env.cfg.weights.interval} "
-            f"steps, one update per step after the warm-up, 1 torch thread",
+            f"{steps} steps after {DEMO_STEPS} demonstration steps and {PRETRAIN} pre-training "
+            f"updates, analysis every {env.cfg.weights.interval} steps, one update every "
+            f"{cfg.train_freq} steps, 1 torch thread per process",
             ["run", "environment steps/s", "updates/s"],
             rows,
         )

@@ -15,6 +15,7 @@ from scancloud.env import EnvConfig, SurveyEnv
 from scancloud.survey_eval import EpisodeRecord, evaluate_policies, held_out_seeds, summarise
 from scancloud.survey_policies import (
     ActorPolicy,
+    FrontierPolicy,
     LawnmowerPolicy,
     RandomWalkPolicy,
     SurveyPolicy,
@@ -83,7 +84,8 @@ def report_markdown(
         "Detection: object scenes whose last analysis named an object. Accuracy: the last",
         "analysis named the true class. A-scans to correct: when an analysis first named the",
         "true class. The paired ratio is over the scenes both the policy and the lawnmower got",
-        "right at some point.",
+        "right at some point. `frontier` is the hand-written echo-seeking survey DDPG learns",
+        "from (`scancloud.survey_policies.FrontierPolicy`), scored as a baseline of its own.",
     ]
     return "\n".join(lines) + "\n"
 
@@ -104,7 +106,7 @@ def run_evaluation(
     line_spacing_m: float,
     command: str,
 ) -> bool:
-    """Run the three policies on ``scenes`` held-out scenes; print and write the report.
+    """Run the four policies on ``scenes`` held-out scenes; print and write the report.
 
     Returns False (and runs nothing) when the actor checkpoint is missing.
     """
@@ -122,6 +124,7 @@ def run_evaluation(
         "ddpg": ActorPolicy(agent),
         "lawnmower": LawnmowerPolicy(line_spacing_m),
         "random_walk": RandomWalkPolicy(seed=0),
+        "frontier": FrontierPolicy(line_spacing_m),
     }
     started = time.perf_counter()
     with Progress(console=console) as bar:

@@ -372,12 +372,25 @@ def train(
         "docs/results"
     ),
     threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+    demo_steps: Annotated[
+        int | None, typer.Option(help="steps of the frontier demonstrator (default: config's)")
+    ] = None,
+    pretrain: Annotated[
+        int | None, typer.Option(help="pre-training updates on them (default: config's)")
+    ] = None,
 ) -> None:
     """Train the DDPG cart on the adaptive-survey environment; actor, report, returns plot."""
     from cli.train_policy import run_policy_training
 
+    overrides: dict[str, int] = {}
     command = f"scancloud train --steps {steps} --seed {seed}"
-    run_policy_training(console, steps, seed, out, report_dir, command, threads)
+    if demo_steps is not None:
+        overrides["demo_steps"] = demo_steps
+        command += f" --demo-steps {demo_steps}"
+    if pretrain is not None:
+        overrides["pretrain_updates"] = pretrain
+        command += f" --pretrain {pretrain}"
+    run_policy_training(console, steps, seed, out, report_dir, command, threads, overrides)
 
 
 @app.command()
@@ -389,7 +402,7 @@ def evaluate(
     ),
     line_spacing_m: Annotated[float, typer.Option(help="the lawnmower's line spacing")] = 0.25,
 ) -> None:
-    """DDPG against a lawnmower and a random walk on held-out scenes."""
+    """DDPG against a lawnmower, a random walk and its frontier teacher on held-out scenes."""
     from cli.evaluate import run_evaluation
 
     command = f"scancloud evaluate --scenes {scenes}"

@@ -68,7 +68,24 @@ def report_markdown(
         "",
         f"DDPG: hidden {list(cfg.hidden)}, actor lr {cfg.actor_lr}, critic lr {cfg.critic_lr}, "
         f"gamma {cfg.gamma}, tau {cfg.tau}, buffer {cfg.buffer_size}, batch {cfg.batch_size}, "
-        f"noise sigma {cfg.noise_sigma}, {cfg.learning_starts} random warm-up steps.",
+        f"noise sigma {cfg.noise_sigma}, {cfg.learning_starts} random warm-up steps, "
+        f"one update every {cfg.train_freq} steps; the environment steps in a child process "
+        f"in chunks of {cfg.collect_chunk} steps (0: serial).",
+        "",
+        f"Demonstrations (`scancloud.survey_policies.FrontierPolicy`): {cfg.demo_steps} steps "
+        f"in {len(history.demo_returns)} episodes, mean return "
+        f"{np.mean(history.demo_returns) if history.demo_returns else float('nan'):.2f}; "
+        f"{cfg.pretrain_updates} pre-training updates (behaviour-cloning loss "
+        + " -> ".join(
+            f"{x:.3f}"
+            for x in history.pretrain_bc_losses[:: max(1, len(history.pretrain_bc_losses) // 4)]
+        )
+        + f"); Q-filtered behaviour cloning of weight {cfg.bc_weight} during learning"
+        + (
+            ", on the learner's states relabelled by the demonstrator (DAgger)."
+            if cfg.relabel
+            else "."
+        ),
         "",
         f"![returns]({plot})",
         "",
@@ -98,13 +115,15 @@ def run_policy_training(
     report_dir: Path,
     command: str,
     threads: int = 1,
+    overrides: dict[str, int] | None = None,
 ) -> History:
     """Train, keep the best evaluation's actor (an inference checkpoint) at ``out``, and write
     the report, its JSON and the returns plot."""
     import torch
 
     torch.set_num_threads(threads)
-    cfg = DDPGConfig(**{**asdict(POLICY_CONFIG), "total_steps": steps})
+    overrides = overrides or {}
+    cfg = DDPGConfig(**{**asdict(POLICY_CONFIG), "total_steps": steps, **overrides})
     env_cfg = EnvConfig()
     started = time.perf_counter()
     with Progress(
@@ -122,7 +141,8 @@ def run_policy_training(
             bar.update(task, completed=h.steps, note=note)
 
         out.parent.mkdir(parents=True, exist_ok=True)
-        history = train_survey_policy(steps, seed, env_cfg, progress, best_path=out)
+        bar.update(task, note=f"{cfg.demo_steps} demonstration steps, then pre-training")
+        history = train_survey_policy(steps, seed, env_cfg, progress, best_path=out, **overrides)
     report_dir.mkdir(parents=True, exist_ok=True)
     plot = report_dir / "policy_returns.png"
     plot_returns(history, plot)
@@ -138,6 +158,8 @@ def run_policy_training(
         "eval_steps": history.eval_steps,
         "eval_returns": history.eval_returns,
         "best_step": history.best_step,
+        "demo_returns": history.demo_returns,
+        "pretrain_bc_losses": history.pretrain_bc_losses,
         "episode_steps": history.episode_steps,
         "episode_returns": history.episode_returns,
     }

@@ -8,6 +8,10 @@ picking, periodic analysis and early end as the learned cart:
   cart's start;
 * :class:`RandomWalkPolicy`: a heading that turns by a random amount each step, at a random
   speed and stack count;
+* :class:`FrontierPolicy`: an echo-seeking frontier survey in lawnmower lines, a function of
+  the observation alone: it surveys the least covered map cell near the strongest echoes so
+  far first, and the rest of the area where no echo was seen after (the demonstrator DDPG
+  learns from, see :mod:`scancloud.survey_training`);
 
 and the learned cart, :class:`ActorPolicy`: a DDPG actor's deterministic action for the
 observation (no exploration noise).
@@ -21,6 +25,7 @@ from typing import Protocol
 import numpy as np
 
 from scancloud.env import SurveyEnv, encode_action
+from scancloud.observation import ObservationConfig, observation_layout
 
 
 class Actor(Protocol):
@@ -126,6 +131,137 @@ class RandomWalkPolicy:
         a = encode_action(heading, env.cfg.speed_m_per_s[0], 1, env.cfg)
         a[1:] = self.rng.uniform(-1.0, 1.0, 2)
         return a
+
+
+def frontier_target(
+    obs: np.ndarray,
+    cfg: ObservationConfig,
+    base: float = 0.05,
+    exponent: float = 1.0,
+    distance_offset: float = 0.5,
+    explore_coverage: float = 1.0,
+    hot: float = 0.3,
+    inner: float = 1.0,
+    edge_weight: float = 1.0,
+) -> tuple[float, float]:
+    """The map cell a frontier survey heads for, from the observation alone.
+
+    Each cell ``c`` of the coarse map scores
+    ``(1 - coverage_c) (base + interest_c ** exponent) / (distance_offset + d_c)``: the
+    ``interest`` of a cell is the strongest amplitude level in it and its 8 neighbours, above
+    the median level of the covered cells and scaled to ``[0, 1]``; ``d_c`` is the distance
+    from the cart in the observation's normalised coordinates. Uncovered cells beside echoes
+    come first, near ones before far ones; where nothing was seen, ``base`` makes it explore.
+
+    Parameters
+    ----------
+    obs : numpy.ndarray
+        An observation of :func:`scancloud.observation.build_observation`.
+    cfg : ObservationConfig
+        Its layout.
+    base, exponent, distance_offset : float
+        The score's parameters.
+
+    Returns
+    -------
+    tuple of 2 floats
+        The chosen cell's centre in normalised coordinates (``[-1, 1]``, as the observation's
+        cart position).
+    """
+    lay = observation_layout(cfg)
+    n = cfg.map_cells
+    coverage = obs[lay["coverage"]].reshape(n, n)
+    level = obs[lay["map_amplitude"]].reshape(n, n)
+    padded = np.pad(level, 1)
+    near = np.max([padded[i : i + n, j : j + n] for i in range(3) for j in range(3)], axis=0)
+    seen = level[coverage > 0]
+    floor = float(np.median(seen)) if seen.size else 0.0
+    interest = np.clip((near - floor) / max(1e-6, 1.0 - floor), 0.0, 1.0)
+    centres = (np.arange(n) + 0.5) / n * 2.0 - 1.0
+    cx, cy = np.meshgrid(centres, centres)  # [iy, ix], as the map
+    x, y = (float(v) for v in obs[lay["cart"]][:2])
+    d = np.hypot(cx - x, cy - y)
+    need = np.where(interest >= hot, 1.0, explore_coverage)
+    prior = np.where((np.abs(cx) <= inner) & (np.abs(cy) <= inner), 1.0, edge_weight)
+    score = (
+        np.clip(need - coverage, 0.0, None)
+        * (base * prior + interest**exponent)
+        / (distance_offset + d)
+    )
+    iy, ix = np.unravel_index(int(np.argmax(score)), score.shape)
+    return float(cx[iy, ix]), float(cy[iy, ix])
+
+
+class FrontierPolicy:
+    """Echo-seeking frontier survey in lawnmower lines, a function of the observation alone.
+
+    The cell to survey next is :func:`frontier_target`'s. The cart surveys it as a
+    lawnmower would: along x, on lines ``line_spacing_m`` apart (the classifier's training
+    surveys), the lower line of a cell's row first and the upper one once the cell is half
+    covered; between lines and rows it moves along y. The clouds it leaves are the ones the
+    classifier learnt from, only recorded where the echoes are first.
+
+    Parameters
+    ----------
+    line_spacing_m : float
+        Distance between survey lines, m.
+    base, exponent, distance_offset, inner, edge_weight : float
+        :func:`frontier_target`'s score.
+    """
+
+    def __init__(
+        self,
+        line_spacing_m: float = 0.25,
+        base: float = 0.05,
+        exponent: float = 1.0,
+        distance_offset: float = 0.5,
+        inner: float = 0.5,
+        edge_weight: float = 1.0,
+    ) -> None:
+        self.line_spacing_m = line_spacing_m
+        self.score = {
+            "base": base,
+            "exponent": exponent,
+            "distance_offset": distance_offset,
+            "inner": inner,
+            "edge_weight": edge_weight,
+        }
+
+    def reset(self, env: SurveyEnv) -> None:
+        """The survey keeps no state between steps: all it needs is in the observation."""
+
+    def act(self, env: SurveyEnv, observation: np.ndarray) -> np.ndarray:
+        """The next move toward (or through) the target cell; full speed along the lines."""
+        assert env.scene is not None
+        cfg, area = env.cfg, env.scene.area
+        lay = observation_layout(cfg.observation)
+        n = cfg.observation.map_cells
+        w, h = area.x_max_m - area.x_min_m, area.y_max_m - area.y_min_m
+        tx, ty = frontier_target(observation, cfg.observation, **self.score)
+        cart = observation[lay["cart"]]
+        x = area.x_min_m + (float(cart[0]) + 1.0) / 2.0 * w
+        y = area.y_min_m + (float(cart[1]) + 1.0) / 2.0 * h
+        ix = min(n - 1, int((tx + 1.0) / 2.0 * n))
+        iy = min(n - 1, int((ty + 1.0) / 2.0 * n))
+        x0, x1 = area.x_min_m + ix * w / n, area.x_min_m + (ix + 1) * w / n
+        coverage = float(observation[lay["coverage"]][iy * n + ix])
+        lines = max(1, round(h / n / self.line_spacing_m))
+        k = min(lines - 1, int(coverage * lines))
+        line_y = area.y_min_m + iy * h / n + (k + 0.5) * self.line_spacing_m
+        lo, hi = cfg.speed_m_per_s
+        if abs(y - line_y) > 0.5 * lo * cfg.step_s:  # off the line: step onto it along y
+            d = line_y - y
+            speed = min(hi, max(lo, abs(d) / cfg.step_s))
+            return encode_action(math.copysign(0.5 * math.pi, d), speed, 1, cfg)
+        if x < x0:
+            heading = 0.0
+        elif x > x1:
+            heading = math.pi
+        else:  # inside the cell: carry on through it, turning at its edge
+            heading = 0.0 if cart[2] >= 0 else math.pi
+            if abs((x1 if heading == 0.0 else x0) - x) < 1e-6:
+                heading = math.pi - heading
+        return encode_action(heading, hi, 1, cfg)
 
 
 class ActorPolicy:

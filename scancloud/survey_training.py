@@ -4,23 +4,37 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import asdict
+from functools import partial
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
 from scancloud.ddpg import DDPGConfig, History, train
 from scancloud.env import EnvConfig, SurveyEnv
+from scancloud.survey_policies import FrontierPolicy
 
 POLICY_CONFIG = DDPGConfig(
     hidden=(256, 256),
-    noise_sigma=0.2,
-    learning_starts=2_000,
+    noise_sigma=0.1,
+    learning_starts=0,
+    train_freq=2,
     eval_every=2_500,
     eval_episodes=8,
+    demo_steps=20_000,
+    pretrain_updates=20_000,
+    bc_weight=0.4,
+    relabel=True,
+    collect_chunk=50,
 )
-"""DDPG on the survey: the paper's buffer (5e4) and minibatch (32), wider exploration than on
-Pendulum (the heading spans the whole circle), evaluations (8 episodes) every 2,500 steps on
-training scenes (held-out scenes are for ``scancloud evaluate`` alone)."""
+"""DDPG on the survey: the paper's buffer (5e4) and minibatch (32), learning from
+demonstrations of :class:`~scancloud.survey_policies.FrontierPolicy` (10,000 steps, 5,000
+pre-training updates, a Q-filtered behaviour-cloning term of weight 0.4, Fujimoto and Gu's
+``1 / alpha`` with ``alpha = 2.5``) in place of random warm-up steps, exploration noise 0.1 of
+the half-range, evaluations (8 episodes) every 2,500 steps on training scenes (held-out
+scenes are for ``scancloud evaluate`` alone). Without demonstrations (``demo_steps=0``) the
+actor learnt from random exploration alone never beat a random walk
+(``docs/adaptive.md``)."""
 
 
 def train_survey_policy(
@@ -65,4 +79,16 @@ def train_survey_policy(
         eval_env=eval_env,
         progress=progress,
         best_path=best_path,
+        demonstrator=frontier_demonstrator,
+        env_factory=partial(SurveyEnv, env_config),
     )
+
+
+def frontier_demonstrator(env: gym.Env) -> Callable[[np.ndarray], np.ndarray]:
+    """``obs -> action`` of :class:`~scancloud.survey_policies.FrontierPolicy` in ``env``
+    (module level, so that :func:`scancloud.ddpg.train` can send it to its child process)."""
+    survey = env.unwrapped
+    if not isinstance(survey, SurveyEnv):
+        raise TypeError(f"the frontier survey steers a SurveyEnv, not {type(survey).__name__}")
+    teacher = FrontierPolicy()
+    return partial(teacher.act, survey)

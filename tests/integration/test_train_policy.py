@@ -14,7 +14,19 @@ from tests.conftest import run_cli
 def test_train_then_evaluate(tmp_path) -> None:
     actor, reports = tmp_path / "policy.pt", tmp_path / "results"
     run_cli(
-        "train", "--steps", "400", "--seed", "3", "--out", str(actor), "--report-dir", str(reports)
+        "train",
+        "--steps",
+        "400",
+        "--seed",
+        "3",
+        "--demo-steps",
+        "300",
+        "--pretrain",
+        "50",
+        "--out",
+        str(actor),
+        "--report-dir",
+        str(reports),
     )
     agent = DDPGAgent.load(actor, device="cpu", actor_only=True)
     env = SurveyEnv()
@@ -25,14 +37,16 @@ def test_train_then_evaluate(tmp_path) -> None:
     assert figures["episode_steps"] and figures["episode_steps"][-1] <= 400
     assert figures["eval_steps"] == [400]
     assert (reports / "policy_returns.png").stat().st_size > 1000
-    assert "scancloud train --steps 400 --seed 3" in (reports / "policy_training.md").read_text()
+    text = (reports / "policy_training.md").read_text()
+    assert "scancloud train --steps 400 --seed 3 --demo-steps 300 --pretrain 50" in text
+    assert len(figures["demo_returns"]) >= 2 and len(figures["pretrain_bc_losses"]) == 10
 
     report = tmp_path / "evaluation.md"
     out = run_cli("evaluate", "--scenes", "2", "--checkpoint", str(actor), "--report", str(report))
     assert "of the lawnmower's A-scans to a correct class" in out.stdout
     data = json.loads(report.with_suffix(".json").read_text())
-    assert set(data["summary"]) == {"ddpg", "lawnmower", "random_walk"}
-    assert len(data["episodes"]) == 6
+    assert set(data["summary"]) == {"ddpg", "lawnmower", "random_walk", "frontier"}
+    assert len(data["episodes"]) == 8
     assert all(e["scene_seed"] % TEST_SEED_STRIDE == 0 for e in data["episodes"])
     assert np.isfinite(data["summary"]["lawnmower"]["accuracy"])
     assert "held-out evaluation" in report.read_text().lower()
