@@ -363,7 +363,7 @@ def train_classifier(
 
 @app.command()
 def train(
-    steps: Annotated[int, typer.Option(help="environment steps")] = 30_000,
+    steps: Annotated[int, typer.Option(help="environment steps")] = 10_000,
     seed: Annotated[int, typer.Option(help="seed of the whole run")] = 0,
     out: Annotated[Path, typer.Option(help="actor checkpoint to write")] = Path(
         "scancloud/data/policy.pt"

@@ -102,7 +102,8 @@ def report_markdown(
     lines += [
         "",
         f"The saved actor is that of the best evaluation (step {history.best_step}).",
-        "Held-out comparison against the lawnmower and a random walk: `scancloud evaluate`.",
+        "Held-out comparison against the lawnmower, a random walk and the demonstrator: "
+        "`scancloud evaluate`.",
     ]
     return "\n".join(lines) + "\n"
 
