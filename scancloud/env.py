@@ -8,7 +8,7 @@ from a seeded distribution) surveyed by one cart. Each step the policy chooses t
 * speed ``v``, linear from ``a_1`` onto :attr:`EnvConfig.speed_m_per_s`,
 * stacks ``beta``, linear from ``a_2`` onto ``1 .. max_stacks`` (rounded).
 
-The cart moves ``X_t = X_{t-1} + v dT exp(j xi)`` (stopped at the area's edge) and records
+The cart moves ``X_t = X_{t-1} + v dT exp(j xi)`` (clipped into the area) and records
 A-scans every :attr:`EnvConfig.trace_spacing_m` along the move, simulated by
 :func:`scancloud.forward.simulate_ascans` and picked by :func:`scancloud.amplitude.analyse`
 exactly as the ingest picks a real cart's frames. Every ``I`` steps
@@ -213,27 +213,24 @@ def plan_iou(a: tuple[float, ...] | None, b: tuple[float, ...] | None) -> float:
 def move(
     area: Area, xy: tuple[float, float], heading_rad: float, distance_m: float
 ) -> tuple[float, float]:
-    """End of a straight move of ``distance_m`` along ``heading_rad``, stopped at the area's edge.
+    """End of a move of ``distance_m`` along ``heading_rad``, clipped into the area.
+
+    A move that would leave the area ends at its edge, each coordinate clipped on its own:
+    the cart slides along the edge rather than stopping where it meets it, so a cart heading
+    obliquely into an edge still moves (a deterministic policy pointed into an edge would
+    otherwise stay there for good). The cart drives straight from ``xy`` to the end (the area
+    is convex).
 
     Examples
     --------
     >>> move(Area(0, 4, 0, 4), (3.0, 1.0), 0.0, 2.0)
     (4.0, 1.0)
+    >>> [round(v, 9) for v in move(Area(0, 4, 0, 4), (1.0, 0.0), -0.25 * math.pi, 2.0**0.5)]
+    [2.0, 0.0]
     """
-    dx, dy = math.cos(heading_rad), math.sin(heading_rad)
-    reach = distance_m
-    for p, d, lo, hi in (
-        (xy[0], dx, area.x_min_m, area.x_max_m),
-        (xy[1], dy, area.y_min_m, area.y_max_m),
-    ):
-        if d > 1e-12:
-            reach = min(reach, (hi - p) / d)
-        elif d < -1e-12:
-            reach = min(reach, (lo - p) / d)
-    reach = max(reach, 0.0)
-    x = min(max(xy[0] + reach * dx, area.x_min_m), area.x_max_m)
-    y = min(max(xy[1] + reach * dy, area.y_min_m), area.y_max_m)
-    return x, y
+    x = min(max(xy[0] + distance_m * math.cos(heading_rad), area.x_min_m), area.x_max_m)
+    y = min(max(xy[1] + distance_m * math.sin(heading_rad), area.y_min_m), area.y_max_m)
+    return float(x), float(y)
 
 
 def ascan_positions(

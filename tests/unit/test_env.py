@@ -86,13 +86,17 @@ def test_test_split_env_draws_held_out_seeds() -> None:
         assert info["scene_seed"] % TEST_SEED_STRIDE == 0
 
 
-def test_move_stops_at_the_area_edge() -> None:
+def test_move_is_clipped_into_the_area() -> None:
     assert move(AREA, (1.0, 1.0), 0.0, 0.5) == pytest.approx((1.5, 1.0))
     assert move(AREA, (3.8, 1.0), 0.0, 0.5) == pytest.approx((4.0, 1.0))
     assert move(AREA, (1.0, 0.1), -0.5 * math.pi, 1.0) == pytest.approx((1.0, 0.0))
-    # diagonal into a corner stops where the first edge is met, along the heading
+    # oblique into an edge: the cart slides along it (a policy heading there is not stuck)
     x, y = move(AREA, (3.9, 3.0), math.pi / 4, 2.0)
-    assert (x, y) == pytest.approx((4.0, 3.1))
+    assert (x, y) == pytest.approx((4.0, 4.0))
+    x, y = move(AREA, (2.0, 0.0), -0.1 * math.pi, 0.5)
+    assert (x, y) == pytest.approx((2.0 + 0.5 * math.cos(0.1 * math.pi), 0.0))
+    # straight out of the area: no move at all
+    assert move(AREA, (2.0, 0.0), -0.5 * math.pi, 0.5) == pytest.approx((2.0, 0.0))
 
 
 def test_decode_inverts_encode() -> None:
