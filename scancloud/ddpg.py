@@ -184,6 +184,13 @@ class ReplayBuffer:
         self.pos = int((self.pos + n) % self.capacity)
         self.size = min(self.size + n, self.capacity)
 
+    def stored(self) -> Transitions:
+        """Every transition held, in storage order (views, not copies)."""
+        n = self.size
+        return Transitions(
+            self.obs[:n], self.actions[:n], self.rewards[:n], self.next_obs[:n], self.terminated[:n]
+        )
+
     def sample(self, batch_size: int, rng: np.random.Generator) -> Transitions:
         """``batch_size`` transitions drawn uniformly with replacement.
 
@@ -799,7 +806,7 @@ def train(
             _pretrain(agent, demos, cfg, rng, history)
             if cfg.relabel:  # the demonstrations are labelled already
                 labels = ReplayBuffer(cfg.buffer_size, demos.obs.shape[1], demos.actions.shape[1])
-                labels.extend(Transitions(*(x[: len(demos)] for x in _columns(demos))))
+                labels.extend(demos.stored())
             history.demo_s = time.perf_counter() - t_demo
 
         def order(done: int, reset: bool = False) -> None:
@@ -852,10 +859,6 @@ def train(
             eval_env.close()
     history.wall_s = time.perf_counter() - t_start
     return history
-
-
-def _columns(buffer: ReplayBuffer) -> tuple[np.ndarray, ...]:
-    return buffer.obs, buffer.actions, buffer.rewards, buffer.next_obs, buffer.terminated
 
 
 def _demonstrations(chunk: Chunk, history: History) -> ReplayBuffer:

@@ -364,3 +364,22 @@ def test_parallel_collection_reproduces_and_learns() -> None:
 def test_parallel_collection_needs_an_env_factory() -> None:
     with pytest.raises(ValueError, match="env_factory"):
         train(replace(SMALL, collect_chunk=10), TargetActionEnv(), np.random.default_rng(0))
+
+
+def test_extend_stores_as_repeated_adds_do() -> None:
+    rng = np.random.default_rng(0)
+    rows = Transitions(
+        rng.normal(size=(7, 3)).astype(np.float32),
+        rng.normal(size=(7, 2)).astype(np.float32),
+        rng.normal(size=7).astype(np.float32),
+        rng.normal(size=(7, 3)).astype(np.float32),
+        (rng.random(7) < 0.5).astype(np.float32),
+    )
+    one, many = ReplayBuffer(5, 3, 2), ReplayBuffer(5, 3, 2)
+    for i in range(7):  # wraps: the last 5 are kept
+        one.add(*(x[i] for x in rows[:4]), bool(rows.terminated[i]))
+    many.extend(Transitions(*(x[:3] for x in rows)))
+    many.extend(Transitions(*(x[3:] for x in rows)))
+    assert (one.pos, one.size) == (many.pos, many.size) == (2, 5)
+    for a, b in zip(one.stored(), many.stored(), strict=True):
+        np.testing.assert_array_equal(a, b)
