@@ -212,17 +212,21 @@ def test_best_evaluation_actor_is_kept(tmp_path: Path) -> None:
     assert evaluate_policy(h.agent, env, cfg.eval_episodes, h.eval_seed).mean() != again.mean()
 
 
+BANDIT = DDPGConfig(
+    hidden=(32, 32),
+    actor_lr=3e-3,
+    critic_lr=3e-3,
+    total_steps=1500,
+    learning_starts=100,
+    eval_every=500,
+    eval_episodes=20,
+    device="cpu",
+)
+"""Learns :class:`TargetActionEnv`'s optimal action in 1,500 steps."""
+
+
 def test_learns_the_optimal_action_of_a_bandit() -> None:
-    cfg = DDPGConfig(
-        hidden=(32, 32),
-        actor_lr=3e-3,
-        critic_lr=3e-3,
-        total_steps=1500,
-        learning_starts=100,
-        eval_every=500,
-        eval_episodes=20,
-        device="cpu",
-    )
+    cfg = BANDIT
     h = train(cfg, TargetActionEnv(0.6), np.random.default_rng(0), eval_env=TargetActionEnv(0.6))
     assert h.agent is not None
     obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
@@ -233,15 +237,11 @@ def test_learns_the_optimal_action_of_a_bandit() -> None:
     assert h.critic_losses[-1] < h.critic_losses[0] / 20
 
 
-DEMO = DDPGConfig(
-    hidden=(32, 32),
-    actor_lr=3e-3,
-    critic_lr=3e-3,
+DEMO = replace(
+    BANDIT,
     total_steps=1,
     learning_starts=0,
     eval_every=0,
-    eval_episodes=20,
-    device="cpu",
     demo_steps=300,
     pretrain_updates=600,
     bc_weight=1.0,
@@ -334,17 +334,7 @@ def test_behaviour_cloning_follows_the_labels_when_given() -> None:
 
 def test_parallel_collection_reproduces_and_learns() -> None:
     # the environment steps in a child process, 50 steps a chunk, while the parent learns
-    cfg = DDPGConfig(
-        hidden=(32, 32),
-        actor_lr=3e-3,
-        critic_lr=3e-3,
-        total_steps=1500,
-        learning_starts=100,
-        eval_every=500,
-        eval_episodes=20,
-        device="cpu",
-        collect_chunk=50,
-    )
+    cfg = replace(BANDIT, collect_chunk=50)
 
     def run(seed: int):
         return train(
