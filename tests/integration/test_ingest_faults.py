@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pyarrow as pa
 import pytest
+import zenoh
 
 from clients.rest import ApiError, ScanCloudClient
 from clients.stream import CartPublisher, follow_rejections, open_session
@@ -94,7 +95,11 @@ def test_zenoh_stream_with_bad_frames_keeps_every_valid_one(service_factory, fra
 
             follow_rejections(session, "s1", "c1", on_rejection)
             pub = CartPublisher(session, "s1", "c1")
-            raw = session.declare_publisher(ascan_key("s1", "c1"))
+            # blocking like the cart's own publisher: Zenoh's default (drop) loses a put now
+            # and then under load, which is the transport's choice, not the ingest's
+            raw = session.declare_publisher(
+                ascan_key("s1", "c1"), congestion_control=zenoh.CongestionControl.BLOCK
+            )
             assert pub.wait_for_subscriber()
             n_valid = 0
             for i in range(30):  # 30 valid frames of 10 traces with bad frames between them
