@@ -139,10 +139,6 @@ def frontier_target(
     base: float = 0.05,
     exponent: float = 1.0,
     distance_offset: float = 0.5,
-    explore_coverage: float = 1.0,
-    hot: float = 0.3,
-    inner: float = 1.0,
-    edge_weight: float = 1.0,
 ) -> tuple[float, float]:
     """The map cell a frontier survey heads for, from the observation alone.
 
@@ -181,13 +177,7 @@ def frontier_target(
     cx, cy = np.meshgrid(centres, centres)  # [iy, ix], as the map
     x, y = (float(v) for v in obs[lay["cart"]][:2])
     d = np.hypot(cx - x, cy - y)
-    need = np.where(interest >= hot, 1.0, explore_coverage)
-    prior = np.where((np.abs(cx) <= inner) & (np.abs(cy) <= inner), 1.0, edge_weight)
-    score = (
-        np.clip(need - coverage, 0.0, None)
-        * (base * prior + interest**exponent)
-        / (distance_offset + d)
-    )
+    score = (1.0 - coverage) * (base + interest**exponent) / (distance_offset + d)
     iy, ix = np.unravel_index(int(np.argmax(score)), score.shape)
     return float(cx[iy, ix]), float(cy[iy, ix])
 
@@ -205,7 +195,7 @@ class FrontierPolicy:
     ----------
     line_spacing_m : float
         Distance between survey lines, m.
-    base, exponent, distance_offset, inner, edge_weight : float
+    base, exponent, distance_offset : float
         :func:`frontier_target`'s score.
     """
 
@@ -215,17 +205,9 @@ class FrontierPolicy:
         base: float = 0.05,
         exponent: float = 1.0,
         distance_offset: float = 0.5,
-        inner: float = 0.5,
-        edge_weight: float = 1.0,
     ) -> None:
         self.line_spacing_m = line_spacing_m
-        self.score = {
-            "base": base,
-            "exponent": exponent,
-            "distance_offset": distance_offset,
-            "inner": inner,
-            "edge_weight": edge_weight,
-        }
+        self.score = {"base": base, "exponent": exponent, "distance_offset": distance_offset}
 
     def reset(self, env: SurveyEnv) -> None:
         """The survey keeps no state between steps: all it needs is in the observation."""

@@ -225,9 +225,16 @@ BANDIT = DDPGConfig(
 """Learns :class:`TargetActionEnv`'s optimal action in 1,500 steps."""
 
 
+def train_bandit(cfg: DDPGConfig, seed: int, **kw):
+    """:func:`train` on :class:`TargetActionEnv` (target 0.6), evaluated on another one."""
+    return train(
+        cfg, TargetActionEnv(0.6), np.random.default_rng(seed), eval_env=TargetActionEnv(0.6), **kw
+    )
+
+
 def test_learns_the_optimal_action_of_a_bandit() -> None:
     cfg = BANDIT
-    h = train(cfg, TargetActionEnv(0.6), np.random.default_rng(0), eval_env=TargetActionEnv(0.6))
+    h = train_bandit(cfg, 0)
     assert h.agent is not None
     obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
     actions = np.array([h.agent.act(o)[0] for o in obs])
@@ -249,14 +256,7 @@ DEMO = replace(
 
 
 def test_demonstrations_pretrain_the_actor() -> None:
-    env = TargetActionEnv(0.6)
-    h = train(
-        DEMO,
-        env,
-        np.random.default_rng(0),
-        eval_env=TargetActionEnv(0.6),
-        demonstrator=lambda env: lambda obs: np.array([0.6], np.float32),
-    )
+    h = train_bandit(DEMO, 0, demonstrator=lambda env: lambda obs: np.array([0.6], np.float32))
     assert h.agent is not None
     # one-step episodes: one return per demonstration, each the demonstrator's reward (0)
     assert len(h.demo_returns) == 300 and max(h.demo_returns) == pytest.approx(0.0, abs=1e-12)
@@ -271,13 +271,7 @@ def test_demonstrations_pretrain_the_actor() -> None:
 def test_q_filter_drops_demonstrations_the_critic_rates_below_the_actor() -> None:
     # the demonstrator is wrong (-0.6, reward -1.44); learning must leave it for 0.6
     cfg = replace(DEMO, total_steps=1500, pretrain_updates=100, noise_sigma=0.3)
-    h = train(
-        cfg,
-        TargetActionEnv(0.6),
-        np.random.default_rng(0),
-        eval_env=TargetActionEnv(0.6),
-        demonstrator=lambda env: lambda obs: np.array([-0.6], np.float32),
-    )
+    h = train_bandit(cfg, 0, demonstrator=lambda env: lambda obs: np.array([-0.6], np.float32))
     assert h.agent is not None
     obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
     actions = np.array([h.agent.act(o)[0] for o in obs])
@@ -299,13 +293,7 @@ def test_seeded_training_with_demonstrations_reproduces(relabel: bool) -> None:
     cfg = replace(DEMO, total_steps=200, pretrain_updates=50, demo_steps=100, relabel=relabel)
 
     def run(seed: int):
-        return train(
-            cfg,
-            TargetActionEnv(0.6),
-            np.random.default_rng(seed),
-            eval_env=TargetActionEnv(0.6),
-            demonstrator=lambda env: lambda obs: obs[:1] * 0.5,
-        )
+        return train_bandit(cfg, seed, demonstrator=lambda env: lambda obs: obs[:1] * 0.5)
 
     h1, h2 = run(3), run(3)
     assert h1 == h2 and len(h1.critic_losses) == 1
@@ -336,16 +324,7 @@ def test_parallel_collection_reproduces_and_learns() -> None:
     # the environment steps in a child process, 50 steps a chunk, while the parent learns
     cfg = replace(BANDIT, collect_chunk=50)
 
-    def run(seed: int):
-        return train(
-            cfg,
-            TargetActionEnv(0.6),
-            np.random.default_rng(seed),
-            eval_env=TargetActionEnv(0.6),
-            env_factory=TargetActionEnv,
-        )
-
-    h1, h2 = run(0), run(0)
+    h1, h2 = (train_bandit(cfg, 0, env_factory=TargetActionEnv) for _ in range(2))
     assert h1 == h2 and h1.steps == 1500 and h1.updates == 1400
     assert h1.eval_steps == [500, 1000, 1500] and len(h1.episode_returns) == 1500
     assert h1.eval_returns[-1] > -0.02  # as the serial loop learns it
