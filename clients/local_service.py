@@ -201,7 +201,7 @@ class LocalPolicyServer(LocalProcess):
     """
 
     name = "the policy server"
-    ready_path = "/v1/health"
+    ready_path = "/readyz"
 
     def __init__(
         self,

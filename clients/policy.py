@@ -1,4 +1,4 @@
-"""Client of the policy server (``scancloud policy``): one action per observation, over REST."""
+"""Typed client of the policy server (``scancloud policy``): actions for observations over REST."""
 
 from __future__ import annotations
 
@@ -6,6 +6,14 @@ from typing import Any
 
 import httpx
 import numpy as np
+
+from schemas.policy import (
+    PolicyActBatchPublic,
+    PolicyActPublic,
+    PolicyPublic,
+    PolicyReload,
+    PolicyReloadPublic,
+)
 
 
 class PolicyError(RuntimeError):
@@ -49,19 +57,41 @@ class PolicyClient:
             raise PolicyError(r.status_code, str(message))
         return r.json()
 
-    def info(self) -> dict[str, Any]:
+    def info(self) -> PolicyPublic:
         """``GET /v1/policy``: the model, its version and its spaces."""
-        return self._json(self.http.get("/v1/policy"))
+        return PolicyPublic.model_validate(self._json(self.http.get("/v1/policy")))
 
     def act(self, observation: np.ndarray) -> tuple[np.ndarray, str]:
         """The action for one observation and the version of the model that chose it."""
         body = {"observation": np.asarray(observation, np.float64).ravel().tolist()}
-        out = self._json(self.http.post("/v1/policy/act", json=body))
-        return np.asarray(out["action"], np.float32), str(out["model_version"])
+        out = PolicyActPublic.model_validate(
+            self._json(self.http.post("/v1/policy/act", json=body))
+        )
+        return np.asarray(out.action, np.float32), out.model_version
+
+    def act_batch(self, observations: np.ndarray) -> tuple[np.ndarray, str]:
+        """Actions (n, action_dim) for observations (n, obs_dim), in one forward pass."""
+        obs = np.asarray(observations, np.float64)
+        body = {"observations": obs.reshape(obs.shape[0], -1).tolist()}
+        out = PolicyActBatchPublic.model_validate(
+            self._json(self.http.post("/v1/policy/act", json=body))
+        )
+        return np.asarray(out.actions, np.float32).reshape(obs.shape[0], -1), out.model_version
+
+    def reload(self, path: str | None = None) -> PolicyReloadPublic:
+        """Load ``path`` (a checkpoint on the server), or the current file again; requests in
+        flight are answered by the model they started with."""
+        body = PolicyReload(path=path).model_dump()
+        r = self.http.post("/v1/policy/reload", json=body)
+        return PolicyReloadPublic.model_validate(self._json(r))
+
+    def health(self) -> dict[str, Any]:
+        """``GET /healthz`` of the policy server."""
+        return self._json(self.http.get("/healthz"))
 
     def ready(self) -> bool:
-        """Whether the server answers its health check."""
+        """Whether the server is ready: a model loaded and serving (``GET /readyz``)."""
         try:
-            return self.http.get("/v1/health").status_code == 200
+            return self.http.get("/readyz").status_code == 200
         except httpx.TransportError:
             return False

@@ -14,7 +14,10 @@ from schemas.api import (
     AnalysisPage,
     AnalysisPublic,
     AscanMetaPage,
+    AscanPublic,
+    BscanPublic,
     FrameAccepted,
+    PointPage,
     QueryResult,
     RewardIn,
     RewardPage,
@@ -24,6 +27,7 @@ from schemas.api import (
     SurveyPublic,
     SurveyStats,
 )
+from schemas.ids import check_id
 
 
 class ApiError(RuntimeError):
@@ -72,6 +76,10 @@ class ScanCloudClient:
                 raise ApiError(r.status_code, "error", r.text) from None
 
     # health
+    def health(self) -> dict[str, str]:
+        """``GET /healthz``: the process answers (it may not be ready)."""
+        return self._request("GET", "/healthz").json()
+
     def ready(self) -> bool:
         try:
             return self.http.get("/readyz").status_code == 200
@@ -108,10 +116,11 @@ class ScanCloudClient:
         )
 
     # points
-    def points(self, survey_id: str, limit: int = 1000, **filters: Any) -> dict:
-        """One JSON page: ``{"items": [...], "next_cursor": int | None}``."""
+    def points(self, survey_id: str, limit: int = 1000, **filters: Any) -> PointPage:
+        """One page of points as JSON; pass ``next_cursor`` as ``after=`` for the next."""
         params = {"limit": limit, **{k: v for k, v in filters.items() if v is not None}}
-        return self._request("GET", f"/v1/surveys/{survey_id}/points", params=params).json()
+        r = self._request("GET", f"/v1/surveys/{survey_id}/points", params=params)
+        return PointPage.model_validate(r.json())
 
     def points_table(
         self, survey_id: str, limit: int = 1_000_000, fmt: str = "arrow", **filters: Any
@@ -130,22 +139,27 @@ class ScanCloudClient:
         cursor = r.headers.get("X-Next-Cursor") or None
         return table, None if cursor is None else int(cursor)
 
-    def ascan(self, survey_id: str, cart: str, seq: int) -> dict:
-        return self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/ascans/{seq}").json()
+    def ascan(self, survey_id: str, cart: str, seq: int) -> AscanPublic:
+        """One raw A-scan with its samples."""
+        r = self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/ascans/{seq}")
+        return AscanPublic.model_validate(r.json())
+
+    def _bscan(self, survey_id: str, cart: str, seq_from: int, seq_to: int | None, fmt: str):
+        params = _params(seq_from=seq_from, seq_to=seq_to, format=fmt)
+        return self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/bscan", params=params)
 
     def bscan(
-        self,
-        survey_id: str,
-        cart: str,
-        seq_from: int = 0,
-        seq_to: int | None = None,
-        png: bool = False,
-    ) -> dict | bytes:
-        params: dict[str, Any] = {"seq_from": seq_from, "format": "png" if png else "json"}
-        if seq_to is not None:
-            params["seq_to"] = seq_to
-        r = self._request("GET", f"/v1/surveys/{survey_id}/carts/{cart}/bscan", params=params)
-        return r.content if png else r.json()
+        self, survey_id: str, cart: str, seq_from: int = 0, seq_to: int | None = None
+    ) -> BscanPublic:
+        """Consecutive raw A-scans of one cart (default: 1024 from ``seq_from``)."""
+        r = self._bscan(survey_id, cart, seq_from, seq_to, "json")
+        return BscanPublic.model_validate(r.json())
+
+    def bscan_png(
+        self, survey_id: str, cart: str, seq_from: int = 0, seq_to: int | None = None
+    ) -> bytes:
+        """The same radargram as a grey-scale PNG."""
+        return self._bscan(survey_id, cart, seq_from, seq_to, "png").content
 
     def ascans(
         self,
@@ -212,6 +226,15 @@ class ScanCloudClient:
     def query(self, sql: str, limit: int = 10_000) -> QueryResult:
         r = self._request("POST", "/v1/query", json={"sql": sql, "limit": limit})
         return QueryResult.model_validate(r.json())
+
+    def count_ascans(self, survey_id: str, cart: str, first_seq: int, last_seq: int) -> int:
+        """A-scans of ``cart`` with seq in ``[first_seq, last_seq]`` the service has committed."""
+        sql = (
+            f"SELECT count(*) FROM ascans WHERE survey_id = '{check_id(survey_id, 'survey')}' "
+            f"AND cart = '{check_id(cart, 'cart')}' "
+            f"AND seq BETWEEN {int(first_seq)} AND {int(last_seq)}"
+        )  # ids are pattern-checked, so they quote safely
+        return int(self.query(sql).rows[0][0])
 
     # ingest over HTTP
     def post_frame(self, payload: bytes) -> FrameAccepted:

@@ -169,6 +169,32 @@ class FrameRejectedMsg(BaseModel):
     t_s: float
 
 
+class FramesStoredMsg(BaseModel):
+    """Published on the stored key of the cart when the ingest committed one of its frames."""
+
+    survey: str
+    cart: str
+    first_seq: int = Field(description="first sequence number of the frame")
+    last_seq: int = Field(description="last sequence number of the frame")
+    traces: int = Field(description="traces in the frame")
+    stored: int = Field(description="traces newly stored")
+    duplicates: int = Field(description="traces already stored before")
+    points: int = Field(description="ScanCloud points added")
+    t_s: float = Field(description="commit time, seconds since the Unix epoch")
+
+
+class AnalysisStoredMsg(BaseModel):
+    """Published on the survey's analyses key when the service stored an analysis."""
+
+    survey: str
+    id: int
+    last_point_id: int
+    n_points: int
+    label: str | None
+    r_sc: float | None
+    t_s: float
+
+
 # --- analyses and rewards (written by the RoI worker) -------------------------------------
 
 _FINITE = ConfigDict(extra="forbid", allow_inf_nan=False)

@@ -27,7 +27,7 @@ from pydantic import Field
 
 from clients.policy import PolicyClient
 from clients.rest import ScanCloudClient
-from clients.stream import CartPublisher, open_session
+from clients.stream import CartPublisher, SurveyEvents, open_session
 from scancloud.env import (
     EnvConfig,
     ascan_positions,
@@ -43,7 +43,7 @@ from scancloud.observation import build_observation
 from scancloud.scene import Scene, default_scene
 from schemas.api import AnalysisPublic
 from schemas.frames import AscanFrame
-from workers.simulator import SimulatorSettings, stored_count, survey_body
+from workers.simulator import SimulatorSettings, survey_body
 
 log = logging.getLogger(__name__)
 
@@ -157,6 +157,7 @@ def run(
         cloud = ServiceCloud(api, settings.survey)
         session = open_session(connect=settings.zenoh_connect, mode=settings.zenoh_mode)
         try:
+            events = SurveyEvents(session, settings.survey)
             pub = CartPublisher(session, settings.survey, settings.cart)
             if not pub.wait_for_subscriber(timeout_s=30.0):
                 raise RuntimeError(f"no ingest subscribed within 30 s at {settings.zenoh_connect}")
@@ -212,7 +213,7 @@ def run(
                         samples=samples,
                     )
                 )
-                _wait_stored(api, settings, seq, seq + n - 1)
+                _wait_stored(api, events, settings, seq, seq + n - 1, pub.traces_sent)
                 distance = math.dist((x, y), end)
                 report.distance_m += distance
                 report.battery -= cfg.battery.cost(distance, n, stacks)
@@ -231,6 +232,7 @@ def run(
             else:
                 report.stop_reason = "max steps"
             pub.close()
+            events.close()
         finally:
             session.close()
     report.elapsed_s = time.monotonic() - started
@@ -245,14 +247,24 @@ def run(
 
 
 def _wait_stored(
-    api: ScanCloudClient, settings: AdaptiveCartSettings, first: int, last: int
+    api: ScanCloudClient,
+    events: SurveyEvents,
+    settings: AdaptiveCartSettings,
+    first: int,
+    last: int,
+    sent: int,
 ) -> None:
-    """Wait until the service committed the move's A-scans (raises after the timeout)."""
-    deadline = time.monotonic() + settings.step_timeout_s
+    """Wait until the service committed the move's A-scans (raises after the timeout).
+
+    ``sent``: A-scans this cart sent since ``events`` began following (the announcements);
+    a REST count of the move's sequence numbers backs them up.
+    """
     want = last - first + 1
-    while stored_count(api, settings.survey, settings.cart, first, last) < want:
-        if time.monotonic() > deadline:
-            raise TimeoutError(
-                f"A-scans {first}-{last} not stored within {settings.step_timeout_s} s"
-            )
-        time.sleep(0.02)
+    if not events.wait_stored(
+        settings.cart,
+        sent,
+        settings.step_timeout_s,
+        check=lambda: api.count_ascans(settings.survey, settings.cart, first, last) >= want,
+        check_every_s=0.25,
+    ):
+        raise TimeoutError(f"A-scans {first}-{last} not stored within {settings.step_timeout_s} s")

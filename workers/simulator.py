@@ -181,22 +181,13 @@ def frames(settings: SimulatorSettings, scene: Scene, path: Trajectory, start_s:
         )
 
 
-def stored_count(api: ScanCloudClient, survey: str, cart: str, first: int, last: int) -> int:
-    """A-scans of the cart with seq in [first, last] that the service has committed."""
-    sql = (
-        f"SELECT count(*) FROM ascans WHERE survey_id = '{survey}' AND cart = '{cart}' "
-        f"AND seq BETWEEN {int(first)} AND {int(last)}"
-    )  # ids are pattern-checked
-    return int(api.query(sql).rows[0][0])
-
-
 def wait_until_stored(settings: SimulatorSettings, n_traces: int, timeout_s: float) -> int:
     """Poll the service until all ``n_traces`` sent are stored; returns the count stored."""
     first, last = settings.first_seq, settings.first_seq + n_traces - 1
     deadline = time.monotonic() + timeout_s
     with ScanCloudClient(settings.service_url) as api:
         while True:
-            stored = stored_count(api, settings.survey, settings.cart, first, last)
+            stored = api.count_ascans(settings.survey, settings.cart, first, last)
             if stored >= n_traces or time.monotonic() > deadline:
                 return stored
             time.sleep(0.1)

@@ -16,7 +16,7 @@ from schemas.api import (
     RewardsStored,
 )
 from schemas.ids import ID_PATTERN
-from service.api.deps import CursorDep, SurveyDep
+from service.api.deps import CursorDep, RuntimeDep, SurveyDep
 from service.errors import NotFoundError
 from service.store import analyses
 
@@ -40,7 +40,11 @@ Cursor = Annotated[
     },
 )
 def post_analysis(
-    body: AnalysisCreate, survey: SurveyDep, cur: CursorDep, response: Response
+    body: AnalysisCreate,
+    survey: SurveyDep,
+    cur: CursorDep,
+    runtime: RuntimeDep,
+    response: Response,
 ) -> dict:
     """Store an analysis and its rewards in one transaction.
 
@@ -50,6 +54,8 @@ def post_analysis(
     result = analyses.store_analysis(cur, survey["id"], body)
     if not result.created:
         response.status_code = status.HTTP_200_OK
+    elif runtime.zenoh is not None:  # announced once, after its transaction
+        runtime.zenoh.publish_analysis(result.analysis)
     return result.analysis
 
 

@@ -54,6 +54,8 @@ log = logging.getLogger(__name__)
 ZKEY_CELL_M = 0.05
 MIN_CHUNK_TRACES = 1024  # smaller chunks are not worth a thread hand-off
 RejectHook = Callable[[str | None, str | None, FrameError], None]
+CommitHook = Callable[[AscanFrame, FrameAccepted], None]
+"""Called from the commit thread after each committed frame (the Zenoh edge announces it)."""
 
 
 @dataclass(frozen=True)
@@ -116,11 +118,13 @@ class IngestPipeline:
         config: IngestConfig,
         metrics: IngestMetrics,
         on_reject: RejectHook | None = None,
+        on_commit: CommitHook | None = None,
     ) -> None:
         self.store = store
         self.config = config
         self.metrics = metrics
         self.on_reject = on_reject
+        self.on_commit = on_commit
         self._queue: queue.Queue = queue.Queue(maxsize=config.queue_frames)
         self._seals: queue.Queue = queue.Queue(maxsize=2)
         self._commits: queue.Queue = queue.Queue(maxsize=2)
@@ -550,15 +554,16 @@ class IngestPipeline:
         )
         for p in prepared.pending:
             self.metrics.traces_duplicate.inc(p.duplicates)
+            f = p.frame
+            accepted = FrameAccepted(
+                survey=f.survey,
+                cart=f.cart,
+                traces=f.n_traces,
+                stored=p.stored,
+                duplicates=p.duplicates,
+                points=p.points,
+            )
             if p.future is not None:
-                f = p.frame
-                p.future.set_result(
-                    FrameAccepted(
-                        survey=f.survey,
-                        cart=f.cart,
-                        traces=f.n_traces,
-                        stored=p.stored,
-                        duplicates=p.duplicates,
-                        points=p.points,
-                    )
-                )
+                p.future.set_result(accepted)
+            if self.on_commit is not None:
+                self.on_commit(f, accepted)

@@ -1,4 +1,4 @@
-"""The Zenoh edge of the ingest: subscribe to every cart's frames, publish rejections."""
+"""The Zenoh edge of the ingest: subscribe to every cart's frames, publish the survey events."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ import threading
 import time
 
 import zenoh
+from pydantic import BaseModel
 
-from schemas.api import FrameRejectedMsg
-from schemas.frames import FrameError
-from schemas.keys import ASCAN_SUBSCRIPTION, error_key
+from schemas.api import AnalysisStoredMsg, FrameAccepted, FrameRejectedMsg, FramesStoredMsg
+from schemas.frames import AscanFrame, FrameError
+from schemas.keys import ASCAN_SUBSCRIPTION, analyses_key, error_key, stored_key
 from schemas.zenoh_config import zenoh_config_json5
 from service.ingest.pipeline import IngestPipeline
 
@@ -23,6 +24,9 @@ class ZenohSource:
     The subscriber's handler is a bounded FIFO channel; a thread moves samples from it into
     the pipeline's bounded queue, blocking when that is full, so a slow store slows the
     carts down (their publishers use blocking congestion control) instead of losing frames.
+
+    It publishes the survey events of :mod:`schemas.keys`: why a frame was rejected, what each
+    committed frame stored, and each stored analysis (:meth:`publish_analysis`).
     """
 
     def __init__(
@@ -41,6 +45,7 @@ class ZenohSource:
         )
         self._thread = threading.Thread(target=self._run, name="zenoh-source", daemon=True)
         pipeline.on_reject = self.publish_rejection
+        pipeline.on_commit = self.publish_stored
 
     def start(self) -> None:
         self._thread.start()
@@ -53,6 +58,12 @@ class ZenohSource:
         for sample in self._sub:  # ends when the subscriber is undeclared
             self.pipeline.submit(sample.payload.to_bytes(), key=str(sample.key_expr))
 
+    def _put(self, key: str, msg: BaseModel) -> None:
+        try:
+            self.session.put(key, msg.model_dump_json())
+        except zenoh.ZError:  # an event lost is logged; the data it announces is stored
+            log.exception("could not publish the event on %s", key)
+
     def publish_rejection(self, survey: str | None, cart: str | None, exc: FrameError) -> None:
         """Tell the cart (and anyone listening) why its frame was refused."""
         if survey is None or cart is None:
@@ -60,10 +71,35 @@ class ZenohSource:
         msg = FrameRejectedMsg(
             survey=survey, cart=cart, reason=exc.reason.value, message=exc.message, t_s=time.time()
         )
-        try:
-            self.session.put(error_key(survey, cart), msg.model_dump_json())
-        except zenoh.ZError:
-            log.exception("could not publish a frame rejection")
+        self._put(error_key(survey, cart), msg)
+
+    def publish_stored(self, frame: AscanFrame, accepted: FrameAccepted) -> None:
+        """Announce a committed frame (after its transaction: what it says is stored)."""
+        msg = FramesStoredMsg(
+            survey=frame.survey,
+            cart=frame.cart,
+            first_seq=int(frame.seq[0]),
+            last_seq=int(frame.seq[-1]),
+            traces=accepted.traces,
+            stored=accepted.stored,
+            duplicates=accepted.duplicates,
+            points=accepted.points,
+            t_s=time.time(),
+        )
+        self._put(stored_key(frame.survey, frame.cart), msg)
+
+    def publish_analysis(self, analysis: dict) -> None:
+        """Announce an analysis the service stored (``analysis`` as the API returns it)."""
+        msg = AnalysisStoredMsg(
+            survey=analysis["survey_id"],
+            id=analysis["id"],
+            last_point_id=analysis["last_point_id"],
+            n_points=analysis["n_points"],
+            label=analysis.get("label"),
+            r_sc=analysis.get("r_sc"),
+            t_s=time.time(),
+        )
+        self._put(analyses_key(msg.survey), msg)
 
     def close(self) -> None:
         self._sub.undeclare()

@@ -11,8 +11,8 @@ Routes
 ``POST /v1/policy/reload``
     ``{"path": ...}`` (optional): load that checkpoint, or the current file again.
 ``GET /v1/health``, ``/healthz``, ``/readyz``
-    Liveness (``/v1/health`` is the trivial endpoint ``bench policy`` compares the act route
-    with); ``/readyz`` names the model version.
+    Liveness (``/v1/health``, left out of the schema, is the trivial endpoint that
+    ``bench policy`` compares the act route with); ``/readyz`` names the model version.
 
 Model swap
 ----------
@@ -349,7 +349,7 @@ async def reload(holder: HolderDep, body: PolicyReload | None = None) -> PolicyR
     return PolicyReloadPublic(**new.public.model_dump(), previous_version=old.version)
 
 
-@router.get("/v1/health")
+@router.get("/v1/health", include_in_schema=False)  # the trivial baseline of `bench policy`
 async def health() -> dict:
     return {"status": "ok"}
 

@@ -43,7 +43,7 @@ def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_p
     try:
         policy.wait_ready()
         with PolicyClient(policy.url) as client:
-            version = client.info()["model_version"]
+            version = client.info().model_version
         worker = subprocess.Popen(
             [
                 sys.executable,
@@ -102,9 +102,9 @@ def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_p
             for m in moves:
                 heading, _, stacks = decode_action(m["action"], cfg)
                 last = api.ascan(SURVEY, "cart-1", m["first_seq"] + m["ascans"] - 1)
-                assert (last["x_m"], last["y_m"]) == pytest.approx(tuple(m["end_m"]), abs=1e-6)
-                assert last["stacks"] == stacks == m["stacks"]
-                assert math.remainder(last["heading_rad"] - heading, 2 * math.pi) == (
+                assert (last.x_m, last.y_m) == pytest.approx(tuple(m["end_m"]), abs=1e-6)
+                assert last.stacks == stacks == m["stacks"]
+                assert math.remainder(last.heading_rad - heading, 2 * math.pi) == (
                     pytest.approx(0.0, abs=1e-5)
                 )
             # the worker analysed the survey and stored a reward per A-scan it covered

@@ -56,15 +56,11 @@ def test_streamed_survey_is_queryable_and_persists(service_factory, tmp_path) ->
         assert stats.traces == n_sent > 1000
         assert stats.points > 0
         # REST: the strongest points lie over the sphere, at the depth of its top
-        pts = api.points("e2e", limit=100_000)["items"]
-        strongest = sorted(pts, key=lambda p: -p["amplitude"])[:30]
-        assert np.median([p["depth_m"] for p in strongest]) == pytest.approx(top_m, abs=0.05)
-        assert np.median([p["x_m"] for p in strongest]) == pytest.approx(
-            sphere.centre_m[0], abs=0.2
-        )
-        assert np.median([p["y_m"] for p in strongest]) == pytest.approx(
-            sphere.centre_m[1], abs=0.2
-        )
+        pts = api.points("e2e", limit=100_000).items
+        strongest = sorted(pts, key=lambda p: -p.amplitude)[:30]
+        assert np.median([p.depth_m for p in strongest]) == pytest.approx(top_m, abs=0.05)
+        assert np.median([p.x_m for p in strongest]) == pytest.approx(sphere.centre_m[0], abs=0.2)
+        assert np.median([p.y_m for p in strongest]) == pytest.approx(sphere.centre_m[1], abs=0.2)
         # SQL: the same answer through the analytics view
         row = api.query(
             "SELECT median(depth_m) FROM (SELECT depth_m FROM v_points WHERE survey_id = 'e2e' "
@@ -77,4 +73,4 @@ def test_streamed_survey_is_queryable_and_persists(service_factory, tmp_path) ->
     with ScanCloudClient(again.url) as api:
         assert api.query("SELECT count(*), sum(amplitude) FROM points").rows[0] == before
         assert api.stats("e2e").traces == n_sent
-        assert len(api.ascan("e2e", "cart-1", 10)["samples"]) == default_scene().antenna.n_samples
+        assert len(api.ascan("e2e", "cart-1", 10).samples) == default_scene().antenna.n_samples

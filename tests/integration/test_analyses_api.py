@@ -285,7 +285,7 @@ def test_ascans_listing_after_streaming_frames(
         cursor = p.next_cursor
     assert pages == [(a.cart, a.seq) for a in page.items]
     # the per-cart routes still answer beside the listing
-    assert api.ascan("s1", "c1", 45)["seq"] == 45
+    assert api.ascan("s1", "c1", 45).seq == 45
 
 
 def test_analyses_survive_a_restart(service_factory: ServiceFactory, tmp_path: Path) -> None:

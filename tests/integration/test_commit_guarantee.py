@@ -85,4 +85,4 @@ def test_a_killed_service_keeps_whole_batches_and_takes_the_rest_again(
         assert with_samples == 10_000
         a = api.ascan("s1", "c1", 4321)
         sent = make_frame(seq0=4300, n=50, ns=512).samples[21]
-        assert np.array_equal(np.asarray(a["samples"], np.float32), sent)
+        assert np.array_equal(np.asarray(a.samples, np.float32), sent)

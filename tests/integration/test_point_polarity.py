@@ -97,8 +97,8 @@ def api(tmp_path_factory: pytest.TempPathFactory):
 
 def _json_points(api: ScanCloudClient) -> list[dict]:
     page = api.points(SURVEY, limit=100_000)
-    assert page["next_cursor"] is None
-    return page["items"]
+    assert page.next_cursor is None
+    return [p.model_dump() for p in page.items]
 
 
 def test_the_two_reflectors_have_opposite_signs(expected: dict) -> None:

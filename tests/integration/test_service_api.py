@@ -56,19 +56,19 @@ def test_bad_request_bodies_say_what_was_wrong(api: ScanCloudClient) -> None:
 
 def test_points_are_on_the_reflector_at_its_depth(api: ScanCloudClient) -> None:
     page = api.points("s1", limit=10_000, cart="c1")
-    pts = page["items"]
-    assert pts and page["next_cursor"] is None
-    strongest = max(pts, key=lambda p: p["amplitude"])
+    pts = page.items
+    assert pts and page.next_cursor is None
+    strongest = max(pts, key=lambda p: p.amplitude)
     # the synthetic reflector: 8 ns two-way time, strongest at x = 1 m, v = 0.1 m/ns
-    assert strongest["twt_ns"] == pytest.approx(8.0, abs=0.1)
-    assert strongest["depth_m"] == pytest.approx(np.sqrt(0.4**2 - 0.05**2), abs=0.01)
-    assert strongest["x_m"] == pytest.approx(1.0, abs=0.25)
+    assert strongest.twt_ns == pytest.approx(8.0, abs=0.1)
+    assert strongest.depth_m == pytest.approx(np.sqrt(0.4**2 - 0.05**2), abs=0.01)
+    assert strongest.x_m == pytest.approx(1.0, abs=0.25)
     # every point carries the sign of its reflection, and the reflector has one (not 0)
-    assert {p["polarity"] for p in pts} <= {-1, 0, 1} and strongest["polarity"] != 0
+    assert {p.polarity for p in pts} <= {-1, 0, 1} and strongest.polarity != 0
 
 
 def test_points_filters_and_cursor_paging(api: ScanCloudClient) -> None:
-    everything = api.points("s1", limit=100_000)["items"]
+    everything = api.points("s1", limit=100_000).items
     box = api.points(
         "s1",
         limit=100_000,
@@ -77,27 +77,27 @@ def test_points_filters_and_cursor_paging(api: ScanCloudClient) -> None:
         depth_min_m=0.3,
         depth_max_m=0.5,
         min_amplitude=0.05,
-    )["items"]
+    ).items
     expected = [
         p
         for p in everything
-        if 0.8 <= p["x_m"] <= 1.2 and 0.3 <= p["depth_m"] <= 0.5 and p["amplitude"] >= 0.05
+        if 0.8 <= p.x_m <= 1.2 and 0.3 <= p.depth_m <= 0.5 and p.amplitude >= 0.05
     ]
-    assert box and [p["id"] for p in box] == [p["id"] for p in expected]
+    assert box and [p.id for p in box] == [p.id for p in expected]
     pages, after = [], None
     while True:
         page = api.points("s1", limit=7, after=after)
-        pages.extend(page["items"])
-        after = page["next_cursor"]
+        pages.extend(page.items)
+        after = page.next_cursor
         if after is None:
             break
-    assert [p["id"] for p in pages] == [p["id"] for p in everything]
-    assert {p["cart"] for p in api.points("s1", cart="c2")["items"]} == {"c2"}
+    assert [p.id for p in pages] == [p.id for p in everything]
+    assert {p.cart for p in api.points("s1", cart="c2").items} == {"c2"}
 
 
 @pytest.mark.parametrize("fmt", ["arrow", "parquet", "csv"])
 def test_points_in_binary_formats_match_json(api: ScanCloudClient, fmt: str) -> None:
-    rows = api.points("s1", limit=100_000)["items"]
+    rows = api.points("s1", limit=100_000).items
     r = api.http.get("/v1/surveys/s1/points", params={"limit": 100_000, "format": fmt})
     assert r.status_code == 200
     if fmt == "arrow":
@@ -108,9 +108,9 @@ def test_points_in_binary_formats_match_json(api: ScanCloudClient, fmt: str) -> 
         import pyarrow.csv as pa_csv
 
         table = pa_csv.read_csv(io.BytesIO(r.content))
-    assert table.column("id").to_pylist() == [p["id"] for p in rows]
-    assert np.allclose(table.column("depth_m").to_numpy(), [p["depth_m"] for p in rows], atol=1e-6)
-    assert table.column("polarity").to_pylist() == [p["polarity"] for p in rows]
+    assert table.column("id").to_pylist() == [p.id for p in rows]
+    assert np.allclose(table.column("depth_m").to_numpy(), [p.depth_m for p in rows], atol=1e-6)
+    assert table.column("polarity").to_pylist() == [p.polarity for p in rows]
 
 
 def test_ascan_and_bscan_return_the_raw_samples(api: ScanCloudClient) -> None:
@@ -118,12 +118,12 @@ def test_ascan_and_bscan_return_the_raw_samples(api: ScanCloudClient) -> None:
 
     sent = make_frame(seq0=40, n=20).samples
     a = api.ascan("s1", "c1", 45)
-    assert a["seq"] == 45 and a["dt_ns"] == pytest.approx(0.1)
-    assert np.array_equal(np.asarray(a["samples"], np.float32), sent[5])
+    assert a.seq == 45 and a.dt_ns == pytest.approx(0.1)
+    assert np.array_equal(np.asarray(a.samples, np.float32), sent[5])
     b = api.bscan("s1", "c1", seq_from=30, seq_to=59)
-    assert b["seq"] == list(range(30, 60))
-    assert np.allclose(np.asarray(b["traces"])[10:30], sent, atol=1e-6)
-    png = api.bscan("s1", "c1", seq_from=0, seq_to=99, png=True)
+    assert b.seq == list(range(30, 60))
+    assert np.allclose(np.asarray(b.traces)[10:30], sent, atol=1e-6)
+    png = api.bscan_png("s1", "c1", seq_from=0, seq_to=99)
     img = Image.open(io.BytesIO(png))
     assert img.size == (100, sent.shape[1])
     with pytest.raises(ApiError) as exc:
@@ -134,7 +134,7 @@ def test_ascan_and_bscan_return_the_raw_samples(api: ScanCloudClient) -> None:
 def test_stats_count_what_was_stored(api: ScanCloudClient) -> None:
     st = api.stats("s1")
     assert st.traces == 120 and st.carts == 2 and st.segments >= 2
-    assert st.points == len(api.points("s1", limit=100_000)["items"])
+    assert st.points == len(api.points("s1", limit=100_000).items)
     assert st.x_range_m[0] >= 0 and st.x_range_m[1] <= 2.0
 
 
