@@ -255,6 +255,68 @@ def up(
     )
 
 
+@app.command("import")
+def import_(
+    file: Annotated[Path, typer.Argument(help="DZT, DT1 (+HD), RD3 (+RAD), SEG-Y or gprMax .out")],
+    survey: Annotated[str, typer.Option(help="survey id (created if missing)")],
+    cart: Annotated[str | None, typer.Option(help="cart id (default: from the file name)")] = None,
+    fmt: Annotated[
+        str | None,
+        typer.Option("--format", help="dzt | dt1 | rd3 | segy | gprmax (default: by name)"),
+    ] = None,
+    trace_spacing_m: Annotated[
+        float | None, typer.Option(help="distance between traces (default: the file's)")
+    ] = None,
+    velocity_m_per_ns: Annotated[
+        float | None, typer.Option(help="wave velocity (default: the file's permittivity)")
+    ] = None,
+    start_x_m: Annotated[float, typer.Option(help="x of the first trace")] = 0.0,
+    start_y_m: Annotated[float, typer.Option(help="y of the first trace")] = 0.0,
+    heading_deg: Annotated[float, typer.Option(help="line direction, deg from +x")] = 0.0,
+    frame_traces: Annotated[int, typer.Option(help="A-scans per frame")] = 256,
+    rate: Annotated[float, typer.Option(help="A-scans per second (0: as fast as stored)")] = 0.0,
+    url: UrlOpt = DEFAULT_URL,
+    zenoh_connect: Annotated[str, typer.Option()] = "tcp/127.0.0.1:7447",
+) -> None:
+    """Import a GPR recording: replay it as a cart stream through the Zenoh ingest."""
+    from pydantic import ValidationError
+
+    from cli.importing import import_recording
+    from clients.rest import ApiError
+    from scancloud.formats import RecordingFormatError
+    from workers.replay import ReplaySettings
+
+    try:
+        settings = ReplaySettings(
+            survey=survey,
+            cart=cart,
+            file_format=fmt,
+            trace_spacing_m=trace_spacing_m,
+            velocity_m_per_ns=velocity_m_per_ns,
+            start_x_m=start_x_m,
+            start_y_m=start_y_m,
+            heading_deg=heading_deg,
+            frame_traces=frame_traces,
+            rate_traces_per_s=rate,
+            service_url=url,
+            zenoh_connect=_split(zenoh_connect),
+        )
+        report = import_recording(console, file, settings)
+    except (
+        RecordingFormatError,
+        ValidationError,
+        ValueError,
+        OSError,
+        ApiError,
+        RuntimeError,
+    ) as exc:
+        console.print(f"[red]import of {file}: {exc}[/red]", soft_wrap=True)
+        raise typer.Exit(2) from None
+    if report.traces_stored < report.traces:
+        console.print(f"[red]only {report.traces_stored:,} of {report.traces:,} stored[/red]")
+        raise typer.Exit(1)
+
+
 @app.command()
 def sql(
     query: Annotated[str, typer.Argument(help="one SELECT statement")],
@@ -289,18 +351,38 @@ def sql(
 def export(
     survey: Annotated[str, typer.Option(help="survey id")],
     out: Annotated[Path, typer.Option(help="output folder")] = Path("export"),
-    fmt: Annotated[str, typer.Option("--format", help="parquet")] = "parquet",
+    fmt: Annotated[
+        str, typer.Option("--format", help="parquet | las | laz | csv | bscan-png | cscan-png")
+    ] = "parquet",
+    cart: Annotated[str | None, typer.Option(help="bscan-png: the cart's line")] = None,
+    seq_from: Annotated[int | None, typer.Option(help="bscan-png: first A-scan seq")] = None,
+    seq_to: Annotated[int | None, typer.Option(help="bscan-png: last A-scan seq")] = None,
+    depth_from_m: Annotated[float | None, typer.Option(help="cscan-png: window top, m")] = None,
+    depth_to_m: Annotated[float | None, typer.Option(help="cscan-png: window bottom, m")] = None,
+    cell_m: Annotated[float | None, typer.Option(help="cscan-png: cell side, m (0.1)")] = None,
     url: UrlOpt = DEFAULT_URL,
     data_dir: DataOpt = Path("data"),
 ) -> None:
-    """Export a survey's ScanCloud as hive-partitioned Parquet (out/points/survey=<id>/)."""
-    from cli.exporting import export_parquet
+    """Export a survey: Parquet (out/points/survey=<id>/), LAS/LAZ (z = -depth), CSV, PNGs.
 
-    if fmt != "parquet":
-        console.print(f"[red]unknown format {fmt!r}; supported: parquet[/red]")
-        raise typer.Exit(2)
-    path, rows = export_parquet(survey, out, url, data_dir)
-    console.print(f"wrote {rows:,} points to {path}")
+    Reads through the service when it runs, else the store file read-only.
+
+    LAS/LAZ/CSV carry roi = 1 for the points in the latest analysis's RoI box.
+    """
+    from rich.markup import escape
+
+    from cli.exporting import ExportError, ExportOptions, export_survey
+
+    opts = ExportOptions(cart, seq_from, seq_to, depth_from_m, depth_to_m, cell_m)
+    try:
+        done = export_survey(survey, fmt, out, url, data_dir, opts)
+    except ExportError as exc:
+        console.print(f"[red]{escape(str(exc))}[/red]", soft_wrap=True)
+        raise typer.Exit(2) from None
+    where = f" (offline: {data_dir})" if done.offline else ""
+    console.print(escape(f"wrote {done.count:,} {done.unit} to {done.path}{where}"))
+    if done.note:
+        console.print(escape(done.note))
 
 
 @app.command("validate-sim")
