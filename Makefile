@@ -6,7 +6,11 @@ TORCH  := torch==2.13.0
 STAMP_RUN  := $(VENV)/.installed-run
 STAMP_DEV  := $(VENV)/.installed-dev
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench clean browser
+
+# Debian's Chromium and ChromeDriver for the viewer's browser test (tests/e2e/test_viewer.py)
+BROWSER := /usr/bin/chromium /usr/bin/chromedriver
+APT_GET := $(shell [ "$$(id -u)" = 0 ] && echo apt-get || echo sudo apt-get)
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +35,14 @@ lint: $(STAMP_DEV)
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
 
-test: lint
+$(BROWSER):
+	DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -q chromium chromium-driver \
+	  || { DEBIAN_FRONTEND=noninteractive $(APT_GET) update -q && \
+	       DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -q chromium chromium-driver; }
+
+browser: $(BROWSER)
+
+test: lint browser
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP_RUN)

@@ -16,6 +16,7 @@ from service.api import (
     routes_points,
     routes_query,
     routes_surveys,
+    routes_viewer,
 )
 from service.runtime import Runtime
 from service.settings import ServiceSettings
@@ -48,6 +49,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         routes_analyses.router,
         routes_query.router,
         routes_frames.router,
+        routes_viewer.router,
     ):
         app.include_router(router)
     return app
