@@ -1,19 +1,34 @@
-# ScanCloud at scale: processes apart, meeting through a Zenoh router.
-# docker compose up  -> router, service (REST on :8000), one simulated cart, the RoI worker.
+# ScanCloud at scale: the same processes as `scancloud up`, apart, meeting through a Zenoh router.
+#   docker compose up --build
+# gives the router (tcp 7447), the service (REST, viewer at http://localhost:8000/viewer), the
+# policy server (:8100), the RoI worker, a lawnmower cart (`simulator`) and the adaptive cart
+# (`adaptive-cart`, every move asked of the policy server). Every command is a `scancloud`
+# subcommand (the image's entry point); tests/unit/test_compose.py checks each one parses.
+x-scancloud: &scancloud
+  build: .
+  image: scancloud:latest
+  restart: on-failure
+  environment: &env
+    SCANCLOUD_LOG_LEVEL: INFO
+
 services:
   zenoh:
     image: eclipse/zenoh:1.10.2  # the router, same release line as the eclipse-zenoh package
-    command: ["-l", "tcp/0.0.0.0:7447", "--no-multicast-scouting"]
+    command: ["-c", "/etc/zenoh/router.json5"]
+    volumes:
+      - ./deploy/zenoh-router.json5:/etc/zenoh/router.json5:ro
     ports:
       - "7447:7447"
+    restart: unless-stopped
 
   service:
-    build: .
+    <<: *scancloud
     command: ["serve", "--host", "0.0.0.0", "--port", "8000", "--data-dir", "/data",
               "--zenoh-listen", "", "--zenoh-connect", "tcp/zenoh:7447"]
     environment:
+      <<: *env
       SCANCLOUD_ZENOH_MODE: peer
-      SCANCLOUD_LOG_LEVEL: INFO
+      SCANCLOUD_DUCKDB_MEMORY_LIMIT: 4GB
     volumes:
       - scancloud-data:/data
     ports:
@@ -25,21 +40,43 @@ services:
       interval: 5s
       retries: 20
 
+  policy:
+    <<: *scancloud
+    # the shipped actor; to serve another, mount it and add "--checkpoint", "/models/actor.pt"
+    # (a changed file is reloaded without dropping requests, SCANCLOUD_POLICY_RELOAD_POLL_S)
+    command: ["policy", "--host", "0.0.0.0", "--port", "8100"]
+    ports:
+      - "8100:8100"
+    healthcheck:
+      test: ["CMD", "python", "-c", "import httpx; httpx.get('http://127.0.0.1:8100/readyz').raise_for_status()"]
+      interval: 5s
+      retries: 20
+
+  roi-worker:
+    <<: *scancloud
+    command: ["roi-worker", "--url", "http://service:8000", "--every-points", "500"]
+    depends_on:
+      service:
+        condition: service_healthy
+
   simulator:
-    build: .
-    command: ["simulate", "--survey", "compose-demo", "--url", "http://service:8000",
+    <<: *scancloud
+    restart: "no"
+    command: ["simulate", "--survey", "compose-lawnmower", "--url", "http://service:8000",
               "--zenoh-connect", "tcp/zenoh:7447"]
     depends_on:
       service:
         condition: service_healthy
 
-  roi-worker:
-    build: .
-    command: ["roi-worker", "--url", "http://service:8000"]
-    environment:
-      SCANCLOUD_LOG_LEVEL: INFO
+  adaptive-cart:
+    <<: *scancloud
+    restart: "no"
+    command: ["cart", "--survey", "compose-adaptive", "--url", "http://service:8000",
+              "--policy-url", "http://policy:8100", "--zenoh-connect", "tcp/zenoh:7447"]
     depends_on:
       service:
+        condition: service_healthy
+      policy:
         condition: service_healthy
 
 volumes:

@@ -133,6 +133,7 @@ def run_up(
     analyses: list[AnalysisPublic] | None = None
     try:
         service.wait_ready(READY_TIMEOUT_S)
+        console.print(f"watch it live: {url}/viewer?survey={survey}")
         if not lawnmower:
             policy = start_policy(console, policy_port, data_dir / "policy.log")
         adaptive = policy is not None
@@ -248,6 +249,7 @@ def _summary(
             f"  strongest points : median depth {strongest[0]:.3f} m "
             f"(buried {type(truth).__name__.lower()} top at {top:.3f} m)"
         )
+    console.print(f"  live viewer      : {url}/viewer?survey={survey}")
     console.print(f"  REST API         : {url}/docs")
     console.print(f"  points           : {url}/v1/surveys/{survey}/points?limit=10")
     console.print(f"  B-scan           : {url}/v1/surveys/{survey}/carts/cart-1/bscan?format=png")
