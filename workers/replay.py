@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
-from scancloud.formats import Recording, read_recording
 
 from clients.rest import ScanCloudClient
 from clients.stream import CartPublisher, SurveyEvents, open_session
+from scancloud.formats import Recording, read_recording
 from schemas.api import SurveyCreate
 from schemas.frames import MAX_SAMPLES, MIN_SAMPLES, AscanFrame
 
