@@ -7,6 +7,7 @@ can produce it. This module is the only encoder and decoder of frames in ScanClo
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -180,14 +181,77 @@ def _encode_column(frame: AscanFrame, name: str, arrow: pa.DataType, n: int) -> 
     return pa.array(values.astype(target, copy=False), type=arrow)
 
 
+# flatbuffer field ids of the IPC metadata (format/Message.fbs): Message.header,
+# DictionaryBatch.data, RecordBatch.buffers and RecordBatch.compression
+_MESSAGE_HEADER, _DICTIONARY_DATA, _BATCH_BUFFERS, _BATCH_COMPRESSION = 2, 1, 2, 3
+
+
+def _fb_table(buf: memoryview, pos: int) -> int:
+    """Position of the table (or vector) an offset at ``pos`` points to."""
+    return pos + struct.unpack_from("<I", buf, pos)[0]
+
+
+def _fb_field(buf: memoryview, table: int, field: int) -> int | None:
+    """Position of field ``field`` of the flatbuffer table at ``table``; None when absent."""
+    vtable = table - struct.unpack_from("<i", buf, table)[0]
+    if 4 + 2 * field >= struct.unpack_from("<H", buf, vtable)[0]:
+        return None
+    offset = struct.unpack_from("<H", buf, vtable + 4 + 2 * field)[0]
+    return table + offset if offset else None
+
+
+def _decoded_body_bytes(message: pa.ipc.Message) -> int:
+    """Bytes the body of an IPC message takes once decompressed (its own size if it is not).
+
+    A compressed buffer starts with its decompressed length (int64, -1: stored as is).
+    """
+    body = message.body
+    if body is None or message.type not in ("record batch", "dictionary"):
+        return 0
+    meta = memoryview(message.metadata)
+    batch = _fb_table(meta, _fb_field(meta, _fb_table(meta, 0), _MESSAGE_HEADER))
+    if message.type == "dictionary":
+        batch = _fb_table(meta, _fb_field(meta, batch, _DICTIONARY_DATA))
+    buffers = _fb_field(meta, batch, _BATCH_BUFFERS)
+    if _fb_field(meta, batch, _BATCH_COMPRESSION) is None or buffers is None:
+        return body.size
+    vector, data = _fb_table(meta, buffers), memoryview(body)
+    total = 0
+    for i in range(struct.unpack_from("<I", meta, vector)[0]):
+        offset, length = struct.unpack_from("<qq", meta, vector + 4 + 16 * i)
+        if length >= 8:
+            size = struct.unpack_from("<q", data, offset)[0]
+            total += length - 8 if size == -1 else max(size, 0)  # < -1: refused by Arrow
+    return total
+
+
+def _decoded_bytes(payload: bytes | memoryview) -> int:
+    """Bytes the messages of a stream take once decompressed, read before decompressing any."""
+    try:
+        messages = pa.ipc.MessageReader.open_stream(pa.py_buffer(payload))
+        return sum(_decoded_body_bytes(message) for message in messages)
+    except (pa.ArrowException, OSError, ValueError, TypeError, struct.error) as exc:
+        raise FrameError(
+            RejectReason.MALFORMED, f"not a readable Arrow IPC stream ({exc})"
+        ) from None
+
+
 def _read_batch(payload: bytes | memoryview) -> pa.RecordBatch:
     if len(payload) > MAX_FRAME_BYTES:
         raise FrameError(
             RejectReason.BAD_SIZE, f"frame of {len(payload)} bytes exceeds {MAX_FRAME_BYTES}"
         )
+    decoded = _decoded_bytes(payload)  # a compressed body must not decompress past the limit
+    if decoded > MAX_FRAME_BYTES:
+        raise FrameError(
+            RejectReason.BAD_SIZE, f"frame decompresses to {decoded} bytes, over {MAX_FRAME_BYTES}"
+        )
     try:
         reader = pa.ipc.open_stream(pa.py_buffer(payload))
         batch = reader.read_next_batch()
+        # the reader trusts the lengths in the metadata; a batch whose buffers are shorter
+        # than its lengths claim would be read past its end
+        batch.validate(full=True)
         try:
             reader.read_next_batch()
         except StopIteration:
@@ -262,10 +326,11 @@ def _samples(batch: pa.RecordBatch) -> np.ndarray:
         raise FrameError(
             RejectReason.BAD_SIZE, f"{ns} samples per trace; allowed {MIN_SAMPLES}..{MAX_SAMPLES}"
         )
-    if col.null_count or col.values.null_count:
+    # Arrow lets the child run longer than n * ns; the frame's samples are the first n * ns
+    values = col.values.slice(col.offset * ns, len(col) * ns)
+    if col.null_count or values.null_count:
         raise FrameError(RejectReason.BAD_SCHEMA, "column samples holds nulls")
-    values = col.values.to_numpy(zero_copy_only=False)
-    return values.reshape(len(col), ns)
+    return values.to_numpy(zero_copy_only=False).reshape(len(col), ns)
 
 
 def decode_frame(payload: bytes | memoryview) -> AscanFrame:

@@ -234,7 +234,10 @@ class IngestPipeline:
         survey = cart = None
         try:
             if sub.key is not None:
-                survey, cart = parse_ascan_key(sub.key)
+                try:
+                    survey, cart = parse_ascan_key(sub.key)
+                except ValueError as exc:  # a key that is not an A-scan key
+                    raise FrameError(RejectReason.KEY_MISMATCH, str(exc)) from None
             frame = decode_frame(sub.payload)
             if sub.key is not None and (frame.survey, frame.cart) != (survey, cart):
                 raise FrameError(
@@ -244,8 +247,9 @@ class IngestPipeline:
         except FrameError as exc:
             self._reject(sub.future, survey, cart, exc)
             return None
-        except ValueError as exc:  # a key that is not an A-scan key
-            self._reject(sub.future, None, None, FrameError(RejectReason.KEY_MISMATCH, str(exc)))
+        except Exception as exc:  # a decoder defect: the frame is refused, never the service
+            log.exception("frame decoder failed")
+            self._reject(sub.future, survey, cart, FrameError(RejectReason.MALFORMED, repr(exc)))
             return None
         return _Pending(frame, sub.future)
 

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 import pyarrow as pa
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from schemas import frames
 from schemas.frames import (
@@ -20,6 +23,16 @@ from schemas.frames import (
     encode_frame,
 )
 from tests.conftest import make_frame
+from tests.strategies.arrow_ipc import BatchLayout, write_stream
+from tests.strategies.frames import (
+    DEFECTS,
+    BadFrame,
+    Target,
+    bad_frames,
+    examples,
+    frame_parts,
+    oversized_compressed_frame,
+)
 
 FIELDS = [f.name for f in dataclasses.fields(AscanFrame)]
 
@@ -456,3 +469,135 @@ def test_encode_refuses_stacks_out_of_uint16_range() -> None:
 def test_encode_refuses_columns_of_different_length_with_frame_error() -> None:
     with pytest.raises(FrameError):
         encode_frame(make_frame(n=4, x_m=np.zeros(3)))
+
+
+# -- lying metadata: the reader trusts the lengths an IPC stream claims -----------------------
+
+
+def test_batch_claiming_more_traces_than_its_body_holds_is_malformed() -> None:
+    # the reader used to read the columns past the end of their buffers (found by fuzzing)
+    layout = BatchLayout.of(encode_frame(make_frame(n=5, ns=16, time_zero_sample=0.0)))
+    claims = {layout.length_at: 6} | {at: 6 for at in layout.node_at[:-1]}
+    payload = layout.patched(claims | {layout.node_at[-1]: 6 * 16})
+    _reject(payload, RejectReason.MALFORMED, "too small")
+
+
+def test_buffer_shorter_than_its_column_is_malformed() -> None:
+    # x_m claimed 5 values in a buffer of one; the decoder returned 4 values of other memory
+    layout = BatchLayout.of(encode_frame(make_frame(n=5, ns=16, time_zero_sample=0.0)))
+    x_data = 5  # buffers: validity, data of seq, t_s, x_m, ...
+    assert layout.buffer(x_data)[1] == 5 * 8
+    _reject(layout.patched({layout.buffer_at[x_data] + 8: 8}), RejectReason.MALFORMED, "column 2")
+
+
+@pytest.mark.parametrize("child", [5 * 16 - 1, 5 * 16 + 1, 1, 10**12])
+def test_samples_child_of_another_length_is_malformed(child: int) -> None:
+    # a ValueError (cannot reshape) escaped decode_frame; the ingest filed it as key_mismatch
+    layout = BatchLayout.of(encode_frame(make_frame(n=5, ns=16, time_zero_sample=0.0)))
+    _reject(layout.patched({layout.node_at[-1]: child}), RejectReason.MALFORMED, "column 6")
+
+
+def test_samples_child_longer_than_the_traces_is_read_to_n_times_ns() -> None:
+    # Arrow allows a longer child; 9 int16 (18 bytes) leave room in the padding for one more
+    frame = make_frame(n=1, ns=9, time_zero_sample=0.0, samples=np.arange(9, dtype=np.int16)[None])
+    layout = BatchLayout.of(encode_frame(frame))
+    samples_data = len(layout.buffer_at) - 1
+    offset, size = layout.buffer(samples_data)
+    assert size == 18 and offset + 24 <= len(layout.payload)
+    payload = layout.patched({layout.node_at[-1]: 10, layout.buffer_at[samples_data] + 8: 20})
+    _assert_bit_exact(decode_frame(payload), frame)
+
+
+def test_null_count_without_a_bitmap_is_malformed() -> None:
+    layout = BatchLayout.of(encode_frame(make_frame(n=5)))
+    _reject(layout.patched({layout.node_at[3] + 8: 2}), RejectReason.MALFORMED, "column 3")
+
+
+# -- compressed bodies: the size limit holds for what they decompress to ----------------------
+
+
+def _compressed(frame: AscanFrame) -> bytes:
+    batch = _batch(encode_frame(frame))
+    return write_stream(
+        {k: batch.column(k) for k in batch.schema.names}, batch.schema.metadata, compression="zstd"
+    )
+
+
+def test_compressed_frame_decodes() -> None:
+    frame = make_frame(n=20, samples=np.zeros((20, 256), np.float32))
+    payload = _compressed(frame)
+    assert len(payload) < len(encode_frame(frame)) // 4
+    _assert_bit_exact(decode_frame(payload), frame)
+
+
+def test_compressed_frame_over_max_frame_bytes_decompressed_is_bad_size(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # a few kilobytes used to decompress to gigabytes before any size was checked
+    frame = make_frame(n=20, samples=np.zeros((20, 256), np.float32))
+    payload, decoded = _compressed(frame), len(encode_frame(frame))
+    monkeypatch.setattr(frames, "MAX_FRAME_BYTES", decoded)
+    assert decode_frame(payload).n_traces == 20
+    monkeypatch.setattr(frames, "MAX_FRAME_BYTES", decoded // 2)
+    assert len(payload) < decoded // 2
+    _reject(payload, RejectReason.BAD_SIZE, "decompresses to")
+
+
+def test_compressed_buffer_claiming_more_than_max_frame_bytes_is_bad_size() -> None:
+    payload = _compressed(make_frame(n=20))
+    layout = BatchLayout.of(payload)
+    samples_at = layout.buffer(len(layout.buffer_at) - 1)[0]  # its int64 decompressed length
+    assert layout._get(layout.body_at + samples_at) == 20 * 256 * 4
+    _reject(layout.patched({layout.body_at + samples_at: 2**40}), RejectReason.BAD_SIZE, "1099")
+
+
+def test_oversized_compressed_frame_is_refused_before_decompressing() -> None:
+    payload = oversized_compressed_frame("s1", "c1")  # 20 KB, 268.6 MB decompressed
+    assert len(payload) < 100_000
+    started = time.perf_counter()
+    _reject(payload, RejectReason.BAD_SIZE, "decompresses to")
+    assert time.perf_counter() - started < 0.5  # decompressing would take seconds
+
+
+# -- fuzz: every generated bad frame is refused with the reason it is tagged with ------------
+
+FUZZ = Target("s1", "c1", unknown_surveys=("ghost",), huge=True)
+_FUZZ_SETTINGS = settings(
+    max_examples=300,
+    derandomize=True,
+    database=None,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+
+
+@_FUZZ_SETTINGS
+@given(parts=frame_parts("s1", "c1"))
+def test_generated_frames_are_valid_before_their_defect(parts) -> None:
+    got = decode_frame(parts.payload())
+    assert (got.survey, got.cart, got.n_traces, got.n_samples) == ("s1", "c1", parts.n, parts.ns)
+    np.testing.assert_array_equal(got.samples, parts.samples)
+
+
+@pytest.mark.parametrize("defect", DEFECTS)
+@settings(_FUZZ_SETTINGS, max_examples=100)
+@given(data=st.data())
+def test_generated_bad_frames_are_refused_with_their_reason(defect: str, data) -> None:
+    bad: BadFrame = data.draw(bad_frames(FUZZ, (defect,)))
+    if bad.reason is RejectReason.KEY_MISMATCH:  # decodes; the ingest compares it with the key
+        got = decode_frame(bad.payload)
+        assert (got.survey, got.cart) != (bad.survey, bad.cart)
+    elif bad.reason is RejectReason.UNKNOWN_SURVEY:  # decodes; the ingest looks the survey up
+        got = decode_frame(bad.payload)
+        assert (got.survey, got.cart) == (bad.survey, bad.cart)
+        assert got.survey in FUZZ.unknown_surveys
+    else:
+        with pytest.raises(FrameError) as info:
+            decode_frame(bad.payload)
+        assert info.value.reason is bad.reason, info.value
+
+
+def test_examples_are_the_same_on_every_run() -> None:
+    first = examples(bad_frames(FUZZ), 200)
+    assert [b.payload for b in examples(bad_frames(FUZZ), 200)] == [b.payload for b in first]
+    assert len({b.defect for b in first}) > 10

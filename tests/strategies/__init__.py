@@ -1,0 +1,1 @@
+"""Hypothesis strategies and hand-made Arrow IPC for the tests (never used by the service)."""
