@@ -9,7 +9,7 @@ import duckdb
 
 from schemas.api import QueryResult
 from service.settings import ServiceSettings
-from service.store.user_sql import run_select
+from service.store.user_sql import json_rows, run_select
 
 
 def open_read_only(data_dir: Path) -> duckdb.DuckDBPyConnection:
@@ -30,7 +30,7 @@ def query_file(data_dir: Path, sql: str, limit: int) -> QueryResult:
     return QueryResult(
         columns=table.column_names,
         types=[str(t) for t in table.schema.types],
-        rows=[list(r.values()) for r in table.to_pylist()],
+        rows=json_rows(table),
         truncated=truncated,
         elapsed_ms=(time.perf_counter() - started) * 1e3,
     )

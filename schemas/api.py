@@ -22,7 +22,8 @@ class ErrorPublic(BaseModel):
 class SurveyCreate(BaseModel):
     """A new survey: an area with a medium of known wave velocity."""
 
-    model_config = ConfigDict(extra="forbid")
+    # no Infinity / NaN (Python's JSON reads them): a stored one could not be sent back
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     id: str = Field(pattern=ID_PATTERN, description="survey identifier (used in Zenoh keys)")
     name: str = Field(default="", max_length=200)
@@ -117,15 +118,19 @@ class BscanPublic(BaseModel):
     traces: list[list[float]]
 
 
+MinMax = Annotated[list[float], Field(min_length=2, max_length=2, description="[min, max]")]
+"""A closed range; a list, not a tuple, as OpenAPI 3.0 tools cannot read ``prefixItems``."""
+
+
 class SurveyStats(BaseModel):
     survey: str
     carts: int
     traces: int
     points: int
     segments: int
-    x_range_m: tuple[float, float] | None
-    y_range_m: tuple[float, float] | None
-    depth_range_m: tuple[float, float] | None
+    x_range_m: MinMax | None
+    y_range_m: MinMax | None
+    depth_range_m: MinMax | None
     amplitude_max: float | None
     amplitude_mean: float | None
     first_t_s: float | None
@@ -142,8 +147,11 @@ class QueryRequest(BaseModel):
 
 class QueryResult(BaseModel):
     columns: list[str]
-    types: list[str]
-    rows: list[list[Any]]
+    types: list[str] = Field(description="Arrow type of each column")
+    rows: list[list[Any]] = Field(
+        description="one list per row, in column order; BLOBs as base64 text; NaN, infinities "
+        "and dates no JSON client can hold (infinity, past year 9999) as null"
+    )
     truncated: bool = Field(description="true when the result had more rows than the limit")
     elapsed_ms: float
 
@@ -201,6 +209,8 @@ _FINITE = ConfigDict(extra="forbid", allow_inf_nan=False)
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 ThresholdPair = Annotated[list[float], Field(min_length=2, max_length=2)]
 MAX_LIST_ITEMS = 100_000
+INT64_MAX = 2**63 - 1
+"""Largest id, step or count the store holds (BIGINT); larger ones are a 422, not a 500."""
 
 
 def _check_finite_json(value: Any, where: str) -> None:
@@ -240,9 +250,11 @@ class RewardIn(BaseModel):
 
     model_config = _FINITE
 
-    cart: str = Field(description="cart id")
-    step: int = Field(ge=0, description="the cart's step index (the idempotency key)")
-    seq: int | None = Field(default=None, ge=0, description="A-scan seq the step ended at")
+    cart: str = Field(pattern=ID_PATTERN, description="cart id")
+    step: int = Field(ge=0, le=INT64_MAX, description="the cart's step index (the idempotency key)")
+    seq: int | None = Field(
+        default=None, ge=0, le=INT64_MAX, description="A-scan seq the step ended at"
+    )
     r_amp: float | None = None
     r_roi: float | None = None
     r_sc: float | None = None
@@ -290,10 +302,14 @@ class AnalysisFields(BaseModel):
     model_config = _FINITE
 
     last_point_id: int = Field(
-        ge=0, description="newest point id the analysis saw; one analysis per (survey, this)"
+        ge=0,
+        le=INT64_MAX,
+        description="newest point id the analysis saw; one analysis per (survey, this)",
     )
-    n_points: int = Field(ge=0, description="points the analysis read")
-    roi_n_points: int | None = Field(default=None, ge=0, description="points inside the RoI")
+    n_points: int = Field(ge=0, le=INT64_MAX, description="points the analysis read")
+    roi_n_points: int | None = Field(
+        default=None, ge=0, le=INT64_MAX, description="points inside the RoI"
+    )
     roi_box: RoiBox | None = None
     thresholds: dict[str, ThresholdPair] | None = Field(
         default=None, description="axis -> [t_low, t_high] (Otsu thresholds)"
@@ -358,6 +374,15 @@ class AscanMetaPublic(BaseModel):
     stacks: int
     n_points: int = Field(description="ScanCloud points picked from it")
     r_amp: float = Field(description="strongest normalised envelope peak (0 when none)")
+
+
+class AscanCountPublic(BaseModel):
+    """How many A-scans of a cart's sequence range the service has committed."""
+
+    cart: str
+    seq_from: int
+    seq_to: int
+    stored: int = Field(description="committed A-scans with seq_from <= seq <= seq_to")
 
 
 class AscanMetaPage(BaseModel):

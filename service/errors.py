@@ -13,6 +13,18 @@ class ServiceError(Exception):
         self.message = message
 
 
+class UnauthorizedError(ServiceError):
+    """No token, or not a token of this service (401: say who you are)."""
+
+    code = "unauthorized"
+
+
+class ForbiddenError(ServiceError):
+    """A valid token without the scope the operation needs (403)."""
+
+    code = "forbidden"
+
+
 class NotFoundError(ServiceError):
     code = "not_found"
 

@@ -10,13 +10,13 @@ from schemas.api import (
     AnalysisCreate,
     AnalysisPage,
     AnalysisPublic,
-    ErrorPublic,
     RewardPage,
     RewardsCreate,
     RewardsStored,
 )
 from schemas.ids import ID_PATTERN
 from service.api.deps import CursorDep, RuntimeDep, SurveyDep
+from service.api.errors import error_responses
 from service.errors import NotFoundError
 from service.store import analyses
 
@@ -36,7 +36,7 @@ Cursor = Annotated[
     response_model=AnalysisPublic,
     responses={
         200: {"model": AnalysisPublic, "description": "stored before (same last_point_id)"},
-        404: {"model": ErrorPublic},
+        **error_responses(400, 404, 422),
     },
 )
 def post_analysis(
@@ -59,7 +59,7 @@ def post_analysis(
     return result.analysis
 
 
-@router.get("/analyses", response_model=AnalysisPage, responses={404: {"model": ErrorPublic}})
+@router.get("/analyses", response_model=AnalysisPage, responses=error_responses(404, 422))
 def list_analyses(
     survey: SurveyDep,
     cur: CursorDep,
@@ -70,9 +70,7 @@ def list_analyses(
     return {"items": items, "next_cursor": next_cursor}
 
 
-@router.get(
-    "/analyses/latest", response_model=AnalysisPublic, responses={404: {"model": ErrorPublic}}
-)
+@router.get("/analyses/latest", response_model=AnalysisPublic, responses=error_responses(404, 422))
 def latest_analysis(survey: SurveyDep, cur: CursorDep) -> dict:
     found = analyses.latest_analysis(cur, survey["id"])
     if found is None:
@@ -80,14 +78,14 @@ def latest_analysis(survey: SurveyDep, cur: CursorDep) -> dict:
     return found
 
 
-@router.post("/rewards", response_model=RewardsStored, responses={404: {"model": ErrorPublic}})
+@router.post("/rewards", response_model=RewardsStored, responses=error_responses(400, 404, 422))
 def post_rewards(body: RewardsCreate, survey: SurveyDep, cur: CursorDep) -> RewardsStored:
     """Store rewards once per (cart, step); ones stored before are counted as duplicates."""
     stored, duplicates = analyses.store_rewards(cur, survey["id"], body.rewards)
     return RewardsStored(stored=stored, duplicates=duplicates)
 
 
-@router.get("/rewards", response_model=RewardPage, responses={404: {"model": ErrorPublic}})
+@router.get("/rewards", response_model=RewardPage, responses=error_responses(400, 404, 422))
 def list_rewards(
     survey: SurveyDep,
     cur: CursorDep,

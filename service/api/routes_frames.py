@@ -7,8 +7,9 @@ import asyncio
 from fastapi import APIRouter, Request, status
 from starlette.concurrency import run_in_threadpool
 
-from schemas.api import ErrorPublic, FrameAccepted
+from schemas.api import FrameAccepted
 from service.api.deps import RuntimeDep
+from service.api.errors import error_responses
 from service.errors import UnavailableError
 
 router = APIRouter(prefix="/v1", tags=["ingest"])
@@ -20,7 +21,7 @@ _ARROW = "application/vnd.apache.arrow.stream"
     "/frames",
     status_code=status.HTTP_201_CREATED,
     response_model=FrameAccepted,
-    responses={422: {"model": ErrorPublic}, 503: {"model": ErrorPublic}},
+    responses=error_responses(422, 503),
     openapi_extra={
         "requestBody": {
             "required": True,

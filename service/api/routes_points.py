@@ -6,8 +6,9 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Response
 
-from schemas.api import ErrorPublic, PointFormat, PointPage
+from schemas.api import PointFormat, PointPage
 from service.api.deps import CursorDep, SurveyDep
+from service.api.errors import error_responses
 from service.api.formats import table_response
 from service.store import queries
 
@@ -30,7 +31,7 @@ OptFloat = Annotated[float | None, Query()]
             },
             "description": "points in id order; X-Next-Cursor header for the next page",
         },
-        404: {"model": ErrorPublic},
+        **error_responses(404, 422),
     },
 )
 def get_points(
