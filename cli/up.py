@@ -125,6 +125,10 @@ def run_up(
     console.print(
         f"[bold]ScanCloud[/bold]: service on {url}, Zenoh on {zenoh_ep}, data in {data_dir}/"
     )
+    console.print(
+        "[bold yellow]dev mode[/bold yellow]: no token is asked (loopback only); "
+        "`scancloud serve` with tokens outside a laptop (docs/security.md)"
+    )
     service = LocalService(data_dir, port=port, zenoh_port=zenoh_port).start()
     cart = worker = worker_log = None
     policy: LocalPolicyServer | None = None

@@ -10,7 +10,7 @@ import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import IO
+from typing import IO, Self
 
 import httpx
 
@@ -103,6 +103,17 @@ class LocalProcess:
                     )
                 time.sleep(0.05)
 
+    def start(self) -> Self:
+        """Spawn the child (each kind of server names its command)."""
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        self.start().wait_ready()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
     def stop(self, kill: bool = False, timeout_s: float = 30.0) -> int | None:
         """SIGINT (graceful) or SIGKILL; SIGKILL after the timeout. The exit code."""
         proc = self.proc
@@ -145,6 +156,11 @@ class LocalService(LocalProcess):
         File for the child's output; None lets it write to this process's terminal.
     env : mapping, optional
         Extra environment (``SCANCLOUD_*`` settings).
+    dev_mode : bool
+        Run it in dev mode (no token asked; it warns). False: ``env`` must hold the tokens
+        (``SCANCLOUD_WRITE_TOKEN``, ``SCANCLOUD_SQL_TOKEN``, ``SCANCLOUD_ADMIN_TOKEN``).
+    zenoh_connect : list of str, optional
+        Router endpoints to connect to instead of listening on ``zenoh_port``.
     """
 
     name = "the service"
@@ -156,10 +172,15 @@ class LocalService(LocalProcess):
         zenoh_port: int | None = None,
         log_path: Path | None = None,
         env: Mapping[str, str] | None = None,
+        dev_mode: bool = True,
+        zenoh_connect: list[str] | None = None,
     ) -> None:
-        super().__init__(port, log_path, env)
+        super().__init__(
+            port, log_path, {"SCANCLOUD_DEV_MODE": str(dev_mode).lower(), **(env or {})}
+        )
         self.data_dir = Path(data_dir)
         self.zenoh_port = zenoh_port or free_port()
+        self.zenoh_connect = list(zenoh_connect or [])
 
     @property
     def zenoh_endpoint(self) -> str:
@@ -178,11 +199,16 @@ class LocalService(LocalProcess):
                 str(self.port),
                 "--data-dir",
                 str(self.data_dir),
-                "--zenoh-listen",
-                self.zenoh_endpoint,
+                *self._zenoh_args(),
             ]
         )
         return self
+
+    def _zenoh_args(self) -> list[str]:
+        """Listen on its own loopback port, or (given ``zenoh_connect``) only connect."""
+        if self.zenoh_connect:
+            return ["--zenoh-listen", "", "--zenoh-connect", ",".join(self.zenoh_connect)]
+        return ["--zenoh-listen", self.zenoh_endpoint]
 
 
 class LocalPolicyServer(LocalProcess):
@@ -198,6 +224,8 @@ class LocalPolicyServer(LocalProcess):
         Extra environment (``SCANCLOUD_POLICY_*`` settings).
     port : int, optional
         A free port is picked when omitted.
+    dev_mode : bool
+        Reload without the admin token (False: ``env`` holds ``SCANCLOUD_POLICY_ADMIN_TOKEN``).
     """
 
     name = "the policy server"
@@ -209,8 +237,10 @@ class LocalPolicyServer(LocalProcess):
         log_path: Path | None = None,
         env: Mapping[str, str] | None = None,
         port: int | None = None,
+        dev_mode: bool = True,
     ) -> None:
-        super().__init__(port, log_path, env)
+        dev = {"SCANCLOUD_POLICY_DEV_MODE": str(dev_mode).lower()}
+        super().__init__(port, log_path, {**dev, **(env or {})})
         self.checkpoint = Path(checkpoint)
 
     def start(self) -> LocalPolicyServer:
@@ -223,10 +253,3 @@ class LocalPolicyServer(LocalProcess):
             },
         )
         return self
-
-    def __enter__(self) -> LocalPolicyServer:
-        self.start().wait_ready()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()

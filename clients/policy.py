@@ -7,6 +7,7 @@ from typing import Any
 import httpx
 import numpy as np
 
+from clients.rest import auth_headers
 from schemas.policy import (
     PolicyActBatchPublic,
     PolicyActPublic,
@@ -33,10 +34,14 @@ class PolicyClient:
         The policy server, e.g. ``http://127.0.0.1:8100``.
     timeout_s : float
         Per request.
+    token : str, optional
+        Bearer token (the admin token, for :meth:`reload`); default ``$SCANCLOUD_TOKEN``.
     """
 
-    def __init__(self, base_url: str, timeout_s: float = 10.0) -> None:
-        self.http = httpx.Client(base_url=base_url.rstrip("/"), timeout=timeout_s)
+    def __init__(self, base_url: str, timeout_s: float = 10.0, token: str | None = None) -> None:
+        self.http = httpx.Client(
+            base_url=base_url.rstrip("/"), timeout=timeout_s, headers=auth_headers(token)
+        )
 
     def __enter__(self) -> PolicyClient:
         return self

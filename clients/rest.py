@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 from typing import Any
 
 import httpx
@@ -13,6 +14,7 @@ from schemas.api import (
     AnalysisCreate,
     AnalysisPage,
     AnalysisPublic,
+    AscanCountPublic,
     AscanMetaPage,
     AscanPublic,
     BscanPublic,
@@ -27,7 +29,6 @@ from schemas.api import (
     SurveyPublic,
     SurveyStats,
 )
-from schemas.ids import check_id
 
 
 class ApiError(RuntimeError):
@@ -38,8 +39,28 @@ class ApiError(RuntimeError):
         self.status, self.code, self.message = status, code, message
 
 
+TOKEN_ENV = "SCANCLOUD_TOKEN"
+"""Environment variable of the bearer token a client sends when it is given none."""
+
+
+def auth_headers(token: str | None) -> dict[str, str]:
+    """``Authorization: Bearer`` of ``token``, else of :data:`TOKEN_ENV`; none when neither."""
+    token = token if token is not None else os.environ.get(TOKEN_ENV) or None
+    return {"Authorization": f"Bearer {token}"} if token else {}
+
+
 class ScanCloudClient:
     """Blocking client; one instance keeps one connection pool.
+
+    Parameters
+    ----------
+    base_url : str
+        The service, e.g. ``http://127.0.0.1:8000``.
+    timeout_s : float
+        Per request.
+    token : str, optional
+        Bearer token of the scopes the caller needs (``service.auth``); default
+        ``$SCANCLOUD_TOKEN``. A service in dev mode asks none.
 
     Examples
     --------
@@ -47,8 +68,10 @@ class ScanCloudClient:
     ...     api.stats("demo").points
     """
 
-    def __init__(self, base_url: str, timeout_s: float = 30.0) -> None:
-        self.http = httpx.Client(base_url=base_url.rstrip("/"), timeout=timeout_s)
+    def __init__(self, base_url: str, timeout_s: float = 30.0, token: str | None = None) -> None:
+        self.http = httpx.Client(
+            base_url=base_url.rstrip("/"), timeout=timeout_s, headers=auth_headers(token)
+        )
 
     def __enter__(self) -> ScanCloudClient:
         return self
@@ -229,12 +252,21 @@ class ScanCloudClient:
 
     def count_ascans(self, survey_id: str, cart: str, first_seq: int, last_seq: int) -> int:
         """A-scans of ``cart`` with seq in ``[first_seq, last_seq]`` the service has committed."""
-        sql = (
-            f"SELECT count(*) FROM ascans WHERE survey_id = '{check_id(survey_id, 'survey')}' "
-            f"AND cart = '{check_id(cart, 'cart')}' "
-            f"AND seq BETWEEN {int(first_seq)} AND {int(last_seq)}"
-        )  # ids are pattern-checked, so they quote safely
-        return int(self.query(sql).rows[0][0])
+        r = self._request(
+            "GET",
+            f"/v1/surveys/{survey_id}/carts/{cart}/stored",
+            params={"seq_from": first_seq, "seq_to": last_seq},
+        )
+        return AscanCountPublic.model_validate(r.json()).stored
+
+    # admin (the admin token)
+    def admin_settings(self) -> dict[str, Any]:
+        """The service's effective settings, tokens masked."""
+        return self._request("GET", "/v1/admin/settings").json()
+
+    def checkpoint(self) -> dict[str, str]:
+        """Write the store's WAL into its database file now."""
+        return self._request("POST", "/v1/admin/checkpoint").json()
 
     # ingest over HTTP
     def post_frame(self, payload: bytes) -> FrameAccepted:

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from schemas.zenoh_config import ZenohTls
+from service.auth import DEFAULT_TOKEN, Scope, Tokens
 
 
 class ServiceSettings(BaseSettings):
@@ -22,6 +25,15 @@ class ServiceSettings(BaseSettings):
     )
     zenoh_connect: list[str] = Field(default=[], description="Zenoh endpoints to connect to")
     zenoh_mode: str = Field(default="peer", description="Zenoh session mode: peer or client")
+    zenoh_tls_root_ca: str | None = Field(
+        default=None, description="CA of the Zenoh tls/ endpoints (PEM path)"
+    )
+    zenoh_tls_certificate: str | None = Field(
+        default=None, description="the ingest's certificate for tls/ endpoints (PEM path)"
+    )
+    zenoh_tls_private_key: str | None = Field(
+        default=None, description="its private key (PEM path)"
+    )
     zenoh_enabled: bool = Field(default=True, description="subscribe to A-scan frames over Zenoh")
     ingest_batch_traces: int = Field(default=16384, ge=1, description="traces per commit at most")
     ingest_max_latency_ms: float = Field(
@@ -44,6 +56,42 @@ class ServiceSettings(BaseSettings):
         default="256MB", description="WAL size that triggers a DuckDB checkpoint"
     )
     log_level: str = Field(default="INFO")
+    dev_mode: bool = Field(
+        default=False, description="ask no token (loudly); only on a trusted machine"
+    )
+    read_token: SecretStr | None = Field(
+        default=None, description="token of the GET routes (unset: reads are open)"
+    )
+    write_token: SecretStr = Field(
+        default=SecretStr(DEFAULT_TOKEN), description="token of surveys, frames, analyses, rewards"
+    )
+    sql_token: SecretStr = Field(
+        default=SecretStr(DEFAULT_TOKEN), description="token of POST /v1/query"
+    )
+    admin_token: SecretStr = Field(
+        default=SecretStr(DEFAULT_TOKEN), description="token of /v1/admin/* (grants every scope)"
+    )
+
+    def zenoh_tls(self) -> ZenohTls | None:
+        """The ingest session's TLS (None without a root CA)."""
+        if self.zenoh_tls_root_ca is None:
+            return None
+        return ZenohTls(
+            self.zenoh_tls_root_ca, self.zenoh_tls_certificate, self.zenoh_tls_private_key
+        )
+
+    def tokens(self) -> Tokens:
+        """The access configuration of :mod:`service.auth`."""
+        return Tokens(
+            self.dev_mode,
+            {
+                # unset or empty (compose's ${SCANCLOUD_READ_TOKEN:-}): the reads are open
+                Scope.READ: self.read_token.get_secret_value() or None if self.read_token else None,
+                Scope.WRITE: self.write_token.get_secret_value(),
+                Scope.SQL: self.sql_token.get_secret_value(),
+                Scope.ADMIN: self.admin_token.get_secret_value(),
+            },
+        )
 
     @property
     def db_path(self) -> Path:

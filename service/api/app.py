@@ -8,7 +8,9 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 
 from service.api import (
+    auth,
     errors,
+    routes_admin,
     routes_analyses,
     routes_ascans,
     routes_frames,
@@ -37,6 +39,8 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         title="ScanCloud",
         version="0.1.0",
         lifespan=lifespan,
+        dependencies=[auth.dependency(settings.tokens())],
+        responses=errors.error_responses(401, 403),
         description="ScanCloud points, raw A-scans and analyses of GPR surveys",
     )
     errors.install(app)
@@ -50,6 +54,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         routes_query.router,
         routes_frames.router,
         routes_viewer.router,
+        routes_admin.router,
     ):
         app.include_router(router)
     return app

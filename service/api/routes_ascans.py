@@ -12,9 +12,10 @@ from typing import Annotated, Literal
 import numpy as np
 from fastapi import APIRouter, Query, Response
 
-from schemas.api import AscanMetaPage, AscanPublic, BscanPublic, ErrorPublic
+from schemas.api import AscanCountPublic, AscanMetaPage, AscanPublic, BscanPublic
 from schemas.ids import ID_PATTERN
 from service.api.deps import CartId, CursorDep, RuntimeDep, SurveyDep
+from service.api.errors import error_responses
 from service.api.images import bscan_png
 from service.errors import BadRequestError, NotFoundError
 from service.store import analyses, queries
@@ -24,7 +25,9 @@ survey_router = APIRouter(prefix="/v1/surveys/{survey_id}", tags=["ascans"])
 MAX_ASCAN_INDEX_PAGE = 100_000
 
 
-@survey_router.get("/ascans", response_model=AscanMetaPage, responses={404: {"model": ErrorPublic}})
+@survey_router.get(
+    "/ascans", response_model=AscanMetaPage, responses=error_responses(400, 404, 422)
+)
 def list_ascans(
     survey: SurveyDep,
     cur: CursorDep,
@@ -40,7 +43,7 @@ def list_ascans(
     return {"items": items, "next_cursor": next_cursor}
 
 
-@router.get("/ascans/{seq}", response_model=AscanPublic, responses={404: {"model": ErrorPublic}})
+@router.get("/ascans/{seq}", response_model=AscanPublic, responses=error_responses(404, 422))
 def get_ascan(
     survey: SurveyDep, cart: CartId, seq: int, cur: CursorDep, runtime: RuntimeDep
 ) -> AscanPublic:
@@ -58,9 +61,29 @@ def get_ascan(
 
 
 @router.get(
+    "/stored",
+    response_model=AscanCountPublic,
+    responses=error_responses(400, 404, 422),
+)
+def count_stored(
+    survey: SurveyDep,
+    cart: CartId,
+    cur: CursorDep,
+    seq_from: Annotated[int, Query(ge=0)],
+    seq_to: Annotated[int, Query(ge=0, description="inclusive")],
+) -> AscanCountPublic:
+    """How many of the cart's A-scans ``seq_from..seq_to`` are committed (a cart's check that
+    what it sent is stored; a read, so it needs no SQL token)."""
+    if seq_to < seq_from:
+        raise BadRequestError(f"seq_to ({seq_to}) is below seq_from ({seq_from})")
+    stored = queries.count_ascans(cur, survey["id"], cart, seq_from, seq_to)
+    return AscanCountPublic(cart=cart, seq_from=seq_from, seq_to=seq_to, stored=stored)
+
+
+@router.get(
     "/bscan",
     response_model=BscanPublic,
-    responses={200: {"content": {"image/png": {}}}, 404: {"model": ErrorPublic}},
+    responses={200: {"content": {"image/png": {}}}, **error_responses(400, 404, 422)},
 )
 def get_bscan(
     survey: SurveyDep,

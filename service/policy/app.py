@@ -68,7 +68,7 @@ from schemas.policy import (
     max_body_bytes,
     parse_act_body,
 )
-from service.api import errors
+from service.api import auth, errors
 from service.policy.settings import PolicySettings
 
 log = logging.getLogger(__name__)
@@ -410,6 +410,8 @@ def create_policy_app(settings: PolicySettings | None = None) -> FastAPI:
         title="ScanCloud policy",
         version="0.1.0",
         lifespan=lifespan,
+        dependencies=[auth.dependency(settings.tokens())],
+        responses=errors.error_responses(401, 403),
         description="The adaptive cart's DDPG actor: observation in, next move out",
     )
     app.state.policy = holder

@@ -8,6 +8,7 @@ import sys
 
 import uvicorn
 
+from service.auth import InsecureConfigError, Scope, check_tokens
 from service.policy.app import CheckpointError, create_policy_app
 from service.policy.settings import PolicySettings
 
@@ -21,11 +22,14 @@ def main(settings: PolicySettings | None = None) -> None:
     ------
     CheckpointError
         The checkpoint is missing or does not load (nothing is served).
+    InsecureConfigError
+        Outside dev mode, when the admin token (of reload) is the default or too short.
     """
     settings = settings or PolicySettings()
     logging.basicConfig(
         level=settings.log_level, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )
+    check_tokens(settings.tokens(), (Scope.ADMIN,), env_prefix="SCANCLOUD_POLICY_")
     app = create_policy_app(settings)
     policy = app.state.policy.current
     log.info(
@@ -54,4 +58,7 @@ if __name__ == "__main__":
         main()
     except CheckpointError as exc:
         log.error("%s", exc.message)
+        sys.exit(2)
+    except InsecureConfigError as exc:
+        log.error("%s", exc)
         sys.exit(2)

@@ -5,8 +5,10 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from service.auth import DEFAULT_TOKEN, Scope, Tokens
 
 
 def default_policy_path() -> Path:
@@ -37,3 +39,11 @@ class PolicySettings(BaseSettings):
         description="seconds between two checks of the checkpoint's mtime (0: no auto-reload)",
     )
     log_level: str = Field(default="INFO")
+    dev_mode: bool = Field(default=False, description="ask no token for reload (loudly)")
+    admin_token: SecretStr = Field(
+        default=SecretStr(DEFAULT_TOKEN), description="token of POST /v1/policy/reload"
+    )
+
+    def tokens(self) -> Tokens:
+        """The access configuration of :mod:`service.auth` (acting is open; reload is admin)."""
+        return Tokens(self.dev_mode, {Scope.ADMIN: self.admin_token.get_secret_value()})

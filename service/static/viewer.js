@@ -30,8 +30,17 @@
     }
   }
 
+  // A service with a read token: open the page as /viewer?survey=ID#token=<read token>. The
+  // token stays in the fragment (never sent in a URL) and in this tab's session storage.
+  const TOKEN = (() => {
+    const given = new URLSearchParams(location.hash.slice(1)).get("token");
+    if (given) sessionStorage.setItem("scancloud-token", given);
+    return given || sessionStorage.getItem("scancloud-token");
+  })();
+  const AUTH = TOKEN ? { Authorization: `Bearer ${TOKEN}` } : {};
+
   async function fetchOk(url) {
-    const r = await fetch(url, { cache: "no-store" });
+    const r = await fetch(url, { cache: "no-store", headers: AUTH });
     if (!r.ok) {
       let message = r.statusText;
       try {

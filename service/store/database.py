@@ -98,5 +98,19 @@ class Store:
         finally:
             cur.close()
 
+    def checkpoint(self) -> None:
+        """Write the WAL into the database file now (an admin's step before copying the file).
+
+        Raises
+        ------
+        duckdb.Error
+            When DuckDB cannot checkpoint now (a transaction of the ingest is open, say).
+        """
+        cur = self._con.cursor()
+        try:
+            cur.execute("CHECKPOINT")
+        finally:
+            cur.close()
+
     def close(self) -> None:
         self._con.close()

@@ -143,6 +143,19 @@ def ascan_locations(
     ).to_arrow_table()
 
 
+def count_ascans(
+    cur: duckdb.DuckDBPyConnection, survey_id: str, cart: str, seq_from: int, seq_to: int
+) -> int:
+    """Committed A-scans of one cart with ``seq_from <= seq <= seq_to``."""
+    return int(
+        fetch_value(
+            cur,
+            "SELECT count(*) FROM ascans WHERE survey_id = ? AND cart = ? AND seq BETWEEN ? AND ?",
+            [survey_id, cart, seq_from, seq_to],
+        )
+    )
+
+
 def read_samples(raw_dir: Path, locations: pa.Table) -> np.ndarray:
     """Raw samples of the located A-scans, (n, n_samples) in the table's order."""
     paths = locations.column("segment_path").to_numpy(zero_copy_only=False)

@@ -230,3 +230,28 @@ def test_viewer_draws_a_survey_while_it_streams(
 
     severe = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
     assert not severe, severe
+
+
+@needs_chromium
+def test_viewer_of_a_guarded_service_sends_the_token_it_was_given(
+    browser: WebDriver, tmp_path: Path
+) -> None:
+    tokens = {
+        "SCANCLOUD_WRITE_TOKEN": "w" * 20,
+        "SCANCLOUD_SQL_TOKEN": "s" * 20,
+        "SCANCLOUD_ADMIN_TOKEN": "a" * 20,
+        "SCANCLOUD_READ_TOKEN": "r" * 20,
+    }
+    svc = LocalService(tmp_path / "d", log_path=tmp_path / "s.log", env=tokens, dev_mode=False)
+    with svc, ScanCloudClient(svc.url, token="w" * 20) as api:
+        api.create_survey(SurveyCreate(id=SURVEY, x_max_m=3.0, y_max_m=1.0))
+        _post(api, "c1", 0, 60)
+        stored = api.stats(SURVEY).points
+        assert httpx.get(f"{svc.url}/v1/surveys/{SURVEY}/points").status_code == 401
+        browser.get(f"{svc.url}/viewer?survey={SURVEY}#token={'r' * 20}")
+        _wait(
+            browser,
+            JS_CLOUD,
+            lambda s: s["points"] == stored and s["drawn"] == stored,
+            f"the page never drew the {stored} points with its token",
+        )

@@ -109,11 +109,14 @@ def test_the_rest_client_reaches_every_service_endpoint(service_factory, frame_f
                 ),
                 (lambda: api.rewards("s1"), RewardPage),
                 (lambda: api.query("SELECT 1 AS one"), QueryResult),
+                (api.admin_settings, dict),
+                (api.checkpoint, dict),
             ]
         )
         table, _ = api.points_table("s1")
         assert table.num_rows == api.stats("s1").points
         assert api.count_ascans("s1", "c1", 0, 39) == 40
+        assert api.count_ascans("s1", "c1", 10, 100) == 30
         assert np.array_equal(np.asarray(api.ascan("s1", "c1", 3).samples), frame.samples[3])
     missing = operations - rec.seen
     assert not missing, f"endpoints without a client method: {sorted(missing)}"

@@ -304,7 +304,11 @@ def test_a_missing_checkpoint_stops_the_server_at_start(
     tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:
     missing = tmp_path / "nope" / "policy.pt"
-    env = {**os.environ, "SCANCLOUD_POLICY_CHECKPOINT": str(missing)}
+    env = {
+        **os.environ,
+        "SCANCLOUD_POLICY_CHECKPOINT": str(missing),
+        "SCANCLOUD_POLICY_DEV_MODE": "true",  # the checkpoint is what this test is about
+    }
     done = subprocess.run(
         [sys.executable, "-m", "service.policy.main"],
         env=env,
@@ -321,7 +325,7 @@ def test_a_missing_checkpoint_stops_the_server_at_start(
     from cli.policy import policy_command
 
     with pytest.raises(typer.Exit) as exc:
-        policy_command(missing, "127.0.0.1", 0, "cpu", 1)
+        policy_command(missing, "127.0.0.1", 0, "cpu", 1, dev=True)
     assert exc.value.exit_code == 2
     err = capsys.readouterr().err
     assert str(missing) in err.replace("\n", "") and "scancloud train" in err
