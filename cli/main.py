@@ -32,20 +32,35 @@ def serve(
         str, typer.Option(help="comma-separated Zenoh endpoints")
     ] = "tcp/127.0.0.1:7447",
     zenoh_connect: Annotated[str, typer.Option(help="comma-separated Zenoh endpoints")] = "",
+    dev: Annotated[
+        bool,
+        typer.Option("--dev", help="dev mode: ask no token (only on a trusted machine)"),
+    ] = False,
 ) -> None:
-    """Run the service: ingest (Zenoh + HTTP), REST API, the DuckDB store."""
+    """Run the service: ingest (Zenoh + HTTP), REST API, the DuckDB store.
+
+    Outside dev mode it needs SCANCLOUD_WRITE_TOKEN, SCANCLOUD_SQL_TOKEN and
+    SCANCLOUD_ADMIN_TOKEN (and takes SCANCLOUD_READ_TOKEN to close the GET routes).
+    """
+    from service.auth import InsecureConfigError
     from service.main import main
     from service.settings import ServiceSettings
 
-    main(
-        ServiceSettings(
-            host=host,
-            port=port,
-            data_dir=data_dir,
-            zenoh_listen=_split(zenoh_listen),
-            zenoh_connect=_split(zenoh_connect),
+    given = {"dev_mode": True} if dev else {}
+    try:
+        main(
+            ServiceSettings(
+                host=host,
+                port=port,
+                data_dir=data_dir,
+                zenoh_listen=_split(zenoh_listen),
+                zenoh_connect=_split(zenoh_connect),
+                **given,
+            )
         )
-    )
+    except InsecureConfigError as exc:
+        console.print(f"[red]{exc}[/red]", soft_wrap=True)
+        raise typer.Exit(2) from None
 
 
 @app.command()
@@ -67,6 +82,13 @@ def simulate(
         str, typer.Option(help="fast (ray model) | gprmax (2-D FDTD per line: slow, [gprmax])")
     ] = "fast",
     gprmax_cell_m: Annotated[float, typer.Option(help="FDTD cell of the gprmax engine, m")] = 0.005,
+    journal: Annotated[
+        Path | None,
+        typer.Option(help="journal folder: every frame sent again until stored (exactly once)"),
+    ] = None,
+    wait_stored_s: Annotated[
+        float, typer.Option(help="wait this long at the end until every A-scan is stored")
+    ] = 60.0,
 ) -> None:
     """Run a simulated cart: a lawnmower survey streamed to the service over Zenoh."""
     from rich.progress import Progress
@@ -87,6 +109,8 @@ def simulate(
         zenoh_connect=_split(zenoh_connect),
         engine=engine,
         gprmax_cell_m=gprmax_cell_m,
+        journal_dir=journal,
+        wait_stored_s=wait_stored_s,
     )
     with Progress(console=console, transient=True) as progress:
         task = progress.add_task(f"cart {cart} -> survey {survey}", total=None)
@@ -97,6 +121,13 @@ def simulate(
         f"sent {report.traces_sent} A-scans in {report.frames_sent} frames "
         f"in {report.elapsed_s:.1f} s ({report.traces_sent / max(report.elapsed_s, 1e-9):,.0f}/s)"
     )
+    if journal is not None:
+        console.print(
+            f"journal {journal / cart}: {report.frames_resent} frame(s) sent again, "
+            f"{report.traces_unacknowledged} A-scan(s) unacknowledged"
+        )
+        if report.traces_unacknowledged:
+            raise typer.Exit(1)
 
 
 @app.command()
@@ -155,11 +186,15 @@ def policy(
     port: Annotated[int, typer.Option()] = 8100,
     device: Annotated[str, typer.Option(help="cpu | cuda | auto")] = "cpu",
     threads: Annotated[int, typer.Option(help="torch threads")] = 1,
+    dev: Annotated[
+        bool, typer.Option("--dev", help="dev mode: reload needs no admin token")
+    ] = False,
 ) -> None:
-    """Serve the DDPG actor: POST /v1/policy/act, GET /v1/policy, POST /v1/policy/reload."""
+    """Serve the DDPG actor: POST /v1/policy/act, GET /v1/policy, POST /v1/policy/reload
+    (the reload needs SCANCLOUD_POLICY_ADMIN_TOKEN outside dev mode)."""
     from cli.policy import DEFAULT_CHECKPOINT, policy_command
 
-    policy_command(checkpoint or DEFAULT_CHECKPOINT, host, port, device, threads)
+    policy_command(checkpoint or DEFAULT_CHECKPOINT, host, port, device, threads, dev)
 
 
 @app.command("roi-worker")
@@ -498,7 +533,7 @@ def bench(
         str,
         typer.Argument(
             help="ingest | query | raw-layout | sim | analysis | ddpg-pendulum | train | policy"
-            " | all"
+            " | soak | all"
         ),
     ] = "all",
     quick: Annotated[bool, typer.Option("--quick", help="smaller sizes (for CI)")] = False,

@@ -24,6 +24,7 @@ import numpy as np
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from clients.journal import ReliableCart
 from clients.rest import ScanCloudClient
 from clients.stream import CartPublisher, open_session
 from scancloud.forward import simulate_ascans
@@ -66,6 +67,11 @@ class SimulatorSettings(BaseSettings):
         gt=0,
         description="FDTD cell of the gprmax engine, m (divides trace spacing and antenna offset)",
     )
+    journal_dir: Path | None = Field(
+        default=None,
+        description="journal every frame here and send it again until stored (exactly once "
+        "across service restarts, clients.journal); None: publish once",
+    )
     gprmax_threads: int | None = Field(
         default=None, ge=1, description="OpenMP threads of gprMax (default: gprMax's own)"
     )
@@ -78,6 +84,8 @@ class SimulationReport:
     traces_sent: int
     frames_sent: int
     elapsed_s: float
+    frames_resent: int = 0  # with a journal: frames sent again until acknowledged
+    traces_unacknowledged: int = 0  # with a journal: still waiting when the cart stopped
 
 
 def survey_body(settings: SimulatorSettings, scene: Scene) -> SurveyCreate:
@@ -207,21 +215,47 @@ def main(
         pub = CartPublisher(session, settings.survey, settings.cart)
         if not pub.wait_for_subscriber(timeout_s=30.0):
             raise RuntimeError(f"no ingest subscribed within 30 s at {settings.zenoh_connect}")
+        reliable = None
+        if settings.journal_dir is not None:  # the journaled cart publishes in its place
+            pub.close()
+            reliable = ReliableCart(
+                session, settings.survey, settings.cart, settings.journal_dir / settings.cart
+            )
+            pub = reliable.publisher
         start = time.time()
         t0 = time.monotonic()
+        sent = 0
         for frame in frames(settings, scene, path, start):
-            pub.publish(frame)
+            if reliable is not None:
+                reliable.publish(frame)
+            else:
+                pub.publish(frame)
+            sent += frame.n_traces
             if on_progress is not None:
-                on_progress(pub.traces_sent, len(path))
-            ahead = pub.traces_sent / settings.rate_traces_per_s - (time.monotonic() - t0)
+                on_progress(sent, len(path))
+            ahead = sent / settings.rate_traces_per_s - (time.monotonic() - t0)
             if ahead > 0:
                 time.sleep(ahead)  # pacing to the configured rate
-        if settings.wait_stored_s > 0:
+        unacknowledged = 0
+        if reliable is not None:
+            if settings.wait_stored_s > 0:
+                reliable.flush(settings.wait_stored_s)
+            unacknowledged = reliable.journal.pending_traces
+        elif settings.wait_stored_s > 0:
             wait_until_stored(settings, len(path), settings.wait_stored_s)
         report = SimulationReport(
-            settings.survey, settings.cart, pub.traces_sent, pub.frames_sent, time.monotonic() - t0
+            settings.survey,
+            settings.cart,
+            sent,
+            pub.frames_sent,
+            time.monotonic() - t0,
+            reliable.resent_frames if reliable else 0,
+            unacknowledged,
         )
-        pub.close()
+        if reliable is not None:
+            reliable.close()
+        else:
+            pub.close()
     finally:
         session.close()
     log.info(
