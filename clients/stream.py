@@ -9,6 +9,7 @@ is stored.
 
 from __future__ import annotations
 
+import os
 import queue
 import threading
 import time
@@ -27,16 +28,34 @@ from schemas.keys import (
     event_kind,
     survey_event_subscriptions,
 )
-from schemas.zenoh_config import zenoh_config_json5
+from schemas.zenoh_config import ZenohTls, zenoh_config_json5
+
+TLS_ENV = (
+    "SCANCLOUD_ZENOH_TLS_ROOT_CA",
+    "SCANCLOUD_ZENOH_TLS_CERTIFICATE",
+    "SCANCLOUD_ZENOH_TLS_PRIVATE_KEY",
+)
+"""Environment of a client's Zenoh TLS: the CA, and its own certificate and key (mutual TLS)."""
+
+
+def tls_from_env() -> ZenohTls | None:
+    """The TLS of :data:`TLS_ENV`, or None when no root CA is set."""
+    ca, cert, key = (os.environ.get(name) or None for name in TLS_ENV)
+    return None if ca is None else ZenohTls(ca, cert, key)
 
 
 def open_session(
-    listen: list[str] | None = None, connect: list[str] | None = None, mode: str = "peer"
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    mode: str = "peer",
+    tls: ZenohTls | None = None,
 ) -> zenoh.Session:
-    """A Zenoh session configured the ScanCloud way (explicit endpoints, no multicast)."""
-    return zenoh.open(
-        zenoh.Config.from_json5(zenoh_config_json5(listen or [], connect or [], mode))
-    )
+    """A Zenoh session configured the ScanCloud way (explicit endpoints, no multicast).
+
+    ``tls`` (default :func:`tls_from_env`) for ``tls/`` endpoints (docs/security.md).
+    """
+    conf = zenoh_config_json5(listen or [], connect or [], mode, tls=tls or tls_from_env())
+    return zenoh.open(zenoh.Config.from_json5(conf))
 
 
 class CartPublisher:
@@ -51,6 +70,11 @@ class CartPublisher:
         )
         self.frames_sent = 0
         self.traces_sent = 0
+
+    @property
+    def matching(self) -> bool:
+        """Whether an ingest subscribes to this cart's key now."""
+        return bool(self._pub.matching_status.matching)
 
     def wait_for_subscriber(self, timeout_s: float = 10.0) -> bool:
         """True once an ingest subscribes to this cart's key (False after the timeout)."""

@@ -51,7 +51,11 @@ class Runtime:
             from service.ingest.zenoh_source import ZenohSource
 
             source = ZenohSource(
-                pipeline, settings.zenoh_listen, settings.zenoh_connect, mode=settings.zenoh_mode
+                pipeline,
+                settings.zenoh_listen,
+                settings.zenoh_connect,
+                mode=settings.zenoh_mode,
+                tls=settings.zenoh_tls(),
             )
             source.start()
         log.info(

@@ -12,7 +12,7 @@ from pydantic import BaseModel
 from schemas.api import AnalysisStoredMsg, FrameAccepted, FrameRejectedMsg, FramesStoredMsg
 from schemas.frames import AscanFrame, FrameError
 from schemas.keys import ASCAN_SUBSCRIPTION, analyses_key, error_key, stored_key
-from schemas.zenoh_config import zenoh_config_json5
+from schemas.zenoh_config import ZenohTls, zenoh_config_json5
 from service.ingest.pipeline import IngestPipeline
 
 log = logging.getLogger(__name__)
@@ -36,9 +36,10 @@ class ZenohSource:
         connect: list[str],
         mode: str = "peer",
         channel_size: int = 64,
+        tls: ZenohTls | None = None,
     ) -> None:
         self.pipeline = pipeline
-        conf = zenoh.Config.from_json5(zenoh_config_json5(listen, connect, mode=mode))
+        conf = zenoh.Config.from_json5(zenoh_config_json5(listen, connect, mode=mode, tls=tls))
         self.session = zenoh.open(conf)
         self._sub = self.session.declare_subscriber(
             ASCAN_SUBSCRIPTION, zenoh.handlers.FifoChannel(channel_size)
@@ -56,7 +57,10 @@ class ZenohSource:
 
     def _run(self) -> None:
         for sample in self._sub:  # ends when the subscriber is undeclared
-            self.pipeline.submit(sample.payload.to_bytes(), key=str(sample.key_expr))
+            try:
+                self.pipeline.submit(sample.payload.to_bytes(), key=str(sample.key_expr))
+            except Exception:  # one sample's failure must not end the ingest's subscription
+                log.exception("could not submit a sample of %s", sample.key_expr)
 
     def _put(self, key: str, msg: BaseModel) -> None:
         try:

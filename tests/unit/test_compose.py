@@ -8,6 +8,7 @@ the project installs.
 
 from __future__ import annotations
 
+import json
 import re
 import tomllib
 from pathlib import Path
@@ -18,6 +19,8 @@ import yaml
 import zenoh
 
 from cli.main import app
+from clients.rest import TOKEN_ENV
+from clients.stream import TLS_ENV
 from service.policy.settings import PolicySettings
 from service.settings import ServiceSettings
 from workers.adaptive_cart import AdaptiveCartSettings
@@ -25,9 +28,12 @@ from workers.roi_worker import RoiWorkerSettings
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPOSE = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+SECURE = yaml.safe_load((ROOT / "docker-compose.secure.yml").read_text())
 SERVICES: dict = COMPOSE["services"]
 OURS = {name: s for name, s in SERVICES.items() if "build" in s}
+SECURE_COMMANDS = {name: s for name, s in SECURE["services"].items() if "command" in s}
 SETTINGS = [ServiceSettings, PolicySettings, RoiWorkerSettings, AdaptiveCartSettings]
+CLIENT_ENV = {TOKEN_ENV, *TLS_ENV}  # read by clients.rest / clients.stream, not a settings class
 
 
 def _commands() -> dict:
@@ -42,9 +48,14 @@ def test_the_file_has_every_part_of_the_system() -> None:
     assert any(v.startswith("scancloud-data:") for v in SERVICES["service"]["volumes"])
 
 
-@pytest.mark.parametrize("name", sorted(OURS))
-def test_every_command_is_a_real_cli_command(name: str) -> None:
-    command = [str(a) for a in OURS[name]["command"]]
+@pytest.mark.parametrize(
+    "command",
+    [pytest.param(s["command"], id=n) for n, s in sorted(OURS.items())]
+    + [pytest.param(s["command"], id=f"secure-{n}") for n, s in sorted(SECURE_COMMANDS.items())],
+)
+def test_every_command_is_a_real_cli_command(command: list) -> None:
+    command = [str(a) for a in command]
+    name = command[0]
     sub = _commands().get(command[0])
     assert sub is not None, f"{name}: `scancloud {command[0]}` is not a command"
     # parses the options as the CLI does: an unknown option or a bad value raises
@@ -80,14 +91,49 @@ def test_dependencies_and_health_checks_name_real_services_and_routes() -> None:
 
 
 def test_every_environment_variable_is_a_setting() -> None:
-    known = set()
+    known = set(CLIENT_ENV)
     for cls in SETTINGS:
         prefix = cls.model_config["env_prefix"]
         known |= {f"{prefix}{field}".upper() for field in cls.model_fields}
-    for name, s in SERVICES.items():
+    for name, s in [*SERVICES.items(), *SECURE["services"].items()]:
         for key in s.get("environment", {}):
             if key.startswith("SCANCLOUD_"):
                 assert key in known, f"{name}: {key} is read by no process"
+
+
+def test_the_tokens_come_from_the_environment_never_from_the_file() -> None:
+    service_env = SERVICES["service"]["environment"]
+    for scope in ("WRITE", "SQL", "ADMIN"):
+        value = service_env[f"SCANCLOUD_{scope}_TOKEN"]
+        assert value.startswith("${") and ":?" in value, value  # compose stops when unset
+    assert "SCANCLOUD_DEV_MODE" not in service_env
+    assert SERVICES["policy"]["environment"]["SCANCLOUD_POLICY_ADMIN_TOKEN"].startswith("${")
+    assert all(s["environment"]["SCANCLOUD_ZENOH_MODE"] == "client" for s in OURS.values())
+
+
+def test_the_secure_router_names_the_certificates_make_certs_writes() -> None:
+    conf = zenoh.Config.from_file(str(ROOT / "deploy" / "zenoh-router.secure.json5"))
+    assert conf.get_json("listen/endpoints") == '["tls/0.0.0.0:7447"]'
+    assert conf.get_json("transport/link/tls/enable_mtls") == "true"
+    acl = json.loads(conf.get_json("access_control"))
+    assert acl["enabled"] is True and acl["default_permission"] == "deny"
+    script = (ROOT / "deploy" / "make-certs.sh").read_text()
+    made = set(re.search(r"for cn in ([\w\s-]+); do", script).group(1).split())
+    named = {cn for subject in acl["subjects"] for cn in subject["cert_common_names"]}
+    assert named <= made and "zenoh-router" in made
+    tls = json.loads(conf.get_json("transport/link/tls"))
+    files = {
+        Path(v).name for k, v in tls.items() if v and k.endswith(("certificate", "private_key"))
+    }
+    assert files <= {"ca.pem"} | {f"{cn}{s}" for cn in made for s in (".pem", "-key.pem")}
+    for name, s in SECURE["services"].items():
+        for key, value in s.get("environment", {}).items():
+            if key in TLS_ENV:
+                assert Path(value).name in {"ca.pem"} | {
+                    f"{cn}{x}" for cn in made for x in (".pem", "-key.pem")
+                }, (name, value)
+        if name != "zenoh" and "command" in s:
+            assert "tls/zenoh:7447" in s["command"], name
 
 
 def test_the_router_config_is_mounted_and_valid() -> None:
