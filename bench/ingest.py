@@ -63,7 +63,7 @@ def _ricker(t_ns: np.ndarray, freq_ghz: float) -> np.ndarray:
     return (1.0 - 2.0 * a) * np.exp(-a)
 
 
-def _sample_pool(seed: int) -> np.ndarray:
+def sample_pool(seed: int) -> np.ndarray:
     """float32 (POOL_FRAMES, FRAME_TRACES, N_SAMPLES): noise, a direct wave, one reflection."""
     rng = np.random.default_rng(seed)
     n = POOL_FRAMES * FRAME_TRACES
@@ -81,36 +81,45 @@ def _sample_pool(seed: int) -> np.ndarray:
 
 def encode_frames(survey: str, cart: str, n_traces: int, seed: int = 0) -> list[bytes]:
     """The wire form of ``n_traces // FRAME_TRACES`` frames with consecutive seq from 0."""
+    pool = sample_pool(seed)
+    start_s = time.time()
+    return [
+        encode_frame_at(survey, cart, pool, i, start_s) for i in range(n_traces // FRAME_TRACES)
+    ]
+
+
+def encode_frame_at(survey: str, cart: str, pool: np.ndarray, i: int, start_s: float) -> bytes:
+    """The wire form of frame ``i``: seq ``i * FRAME_TRACES`` onwards, on a lawnmower path.
+
+    ``pool`` is :func:`sample_pool`'s float32 (POOL_FRAMES, FRAME_TRACES, N_SAMPLES); frame
+    ``i`` carries block ``i % POOL_FRAMES``. Lines run along x, ``TRACES_PER_LINE`` traces
+    each, alternating direction; ``t_s`` is ``start_s + seq / 2000``.
+    """
     from schemas.frames import AscanFrame, encode_frame
 
-    pool = _sample_pool(seed)
-    start_s = time.time()
-    payloads = []
-    for i in range(n_traces // FRAME_TRACES):
-        seq = np.arange(i * FRAME_TRACES, (i + 1) * FRAME_TRACES, dtype=np.int64)
-        line, k = np.divmod(seq, TRACES_PER_LINE)
-        forward = line % 2 == 0
-        x = np.where(forward, k, TRACES_PER_LINE - 1 - k) * TRACE_SPACING_M
-        frame = AscanFrame(
-            survey=survey,
-            cart=cart,
-            dt_ns=DT_NS,
-            time_zero_sample=TIME_ZERO_SAMPLE,
-            antenna_freq_hz=FREQ_HZ,
-            antenna_offset_m=OFFSET_M,
-            seq=seq,
-            t_s=start_s + seq / 2000.0,
-            x_m=x.astype(np.float64),
-            y_m=(line * LINE_SPACING_M).astype(np.float64),
-            heading_rad=np.where(forward, 0.0, np.pi).astype(np.float32),
-            stacks=np.full(FRAME_TRACES, 4, np.uint16),
-            samples=pool[i % POOL_FRAMES],
-        )
-        payloads.append(encode_frame(frame))
-    return payloads
+    seq = np.arange(i * FRAME_TRACES, (i + 1) * FRAME_TRACES, dtype=np.int64)
+    line, k = np.divmod(seq, TRACES_PER_LINE)
+    forward = line % 2 == 0
+    x = np.where(forward, k, TRACES_PER_LINE - 1 - k) * TRACE_SPACING_M
+    frame = AscanFrame(
+        survey=survey,
+        cart=cart,
+        dt_ns=DT_NS,
+        time_zero_sample=TIME_ZERO_SAMPLE,
+        antenna_freq_hz=FREQ_HZ,
+        antenna_offset_m=OFFSET_M,
+        seq=seq,
+        t_s=start_s + seq / 2000.0,
+        x_m=x.astype(np.float64),
+        y_m=(line * LINE_SPACING_M).astype(np.float64),
+        heading_rad=np.where(forward, 0.0, np.pi).astype(np.float32),
+        stacks=np.full(FRAME_TRACES, 4, np.uint16),
+        samples=pool[i % POOL_FRAMES],
+    )
+    return encode_frame(frame)
 
 
-def _publisher_main(conn: Any, survey: str, cart: str, n_traces: int, seed: int) -> None:
+def publisher_main(conn: Any, survey: str, cart: str, n_traces: int, seed: int) -> None:
     """Child: encode every frame, then on each ("run", endpoint) put them all, as fast as it can.
 
     Messages sent: ("encoded", frames, bytes, seconds), ("started", t0), ("sent", t0, t1),
@@ -200,7 +209,7 @@ def _raw_subscriber_main(conn: Any, endpoint: str, n_frames: int, timeout_s: flo
 _METRIC_RE = re.compile(r"^(scancloud_[a-z_]+_total)(\{[^}]*\})?\s+([0-9.eE+-]+)$", re.M)
 
 
-def _counters(text: str) -> dict[str, float]:
+def metric_counters(text: str) -> dict[str, float]:
     """Sum of each ``*_total`` counter over its labels, from Prometheus text."""
     out: dict[str, float] = {}
     for name, _, value in _METRIC_RE.findall(text):
@@ -237,9 +246,7 @@ def _raw_baseline(ctx: Any, pub_conn: Any, pub_alive: Any, n_frames: int, procs:
     return {"seconds": last - t0, "frames": frames, "bytes": nbytes, "send_seconds": t_sent - t0}
 
 
-def _end_to_end(
-    service: Service, pub_conn: Any, pub_alive: Any, survey: str, n_traces: int
-) -> dict:
+def end_to_end(service: Service, pub_conn: Any, pub_alive: Any, survey: str, n_traces: int) -> dict:
     from clients.rest import ScanCloudClient
     from schemas.api import SurveyCreate
 
@@ -274,7 +281,7 @@ def _end_to_end(
             alive()
             if sent is None and pub_conn.poll():
                 sent = recv(pub_conn, 1, "the publisher to finish (service)")
-            counters = _counters(api.metrics())
+            counters = metric_counters(api.metrics())
             polls += 1
             now = time.monotonic()
             stored = counters.get("scancloud_traces_stored_total", 0.0)
@@ -302,7 +309,7 @@ def _end_to_end(
             f"SELECT count(*), count(DISTINCT seq), min(seq), max(seq), sum(n_points) "
             f"FROM ascans WHERE survey_id = '{survey}'"  # the id is ours and pattern-safe
         ).rows[0]
-        counters = _counters(api.metrics())
+        counters = metric_counters(api.metrics())
     return {
         "seconds": t_done - t0,
         "send_seconds": sent[2] - t0,
@@ -330,7 +337,7 @@ def main(console: Console, quick: bool = False) -> dict:
     try:
         pub_conn, child = ctx.Pipe()
         pub = ctx.Process(
-            target=_publisher_main,
+            target=publisher_main,
             args=(child, survey, CART, n_traces, 0),
             name="bench-publisher",
             daemon=True,
@@ -358,7 +365,7 @@ def main(console: Console, quick: bool = False) -> dict:
         console.print(f"  {runs} s; end to end through the service ...")
         service = Service(Path(tmp.name) / "data", "bench-ingest")
         service.start()
-        e2e = _end_to_end(service, pub_conn, pub_alive, survey, n_traces)
+        e2e = end_to_end(service, pub_conn, pub_alive, survey, n_traces)
         pub_conn.send(("exit",))
         ok = True
     except BenchError as exc:

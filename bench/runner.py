@@ -6,7 +6,17 @@ from rich.console import Console
 
 
 def run(console: Console, which: str, quick: bool = False) -> None:
-    from bench import analysis, ddpg_pendulum, ingest, policy, query, raw_layout, sim, train
+    from bench import (
+        analysis,
+        ddpg_pendulum,
+        ingest,
+        policy,
+        query,
+        raw_layout,
+        sim,
+        soak,
+        train,
+    )
 
     benches = {
         "ingest": ingest.main,
@@ -17,6 +27,7 @@ def run(console: Console, which: str, quick: bool = False) -> None:
         "ddpg-pendulum": ddpg_pendulum.main,
         "train": train.main,
         "policy": policy.main,
+        "soak": soak.main,
     }
     names = list(benches) if which == "all" else [which]
     for name in names:
