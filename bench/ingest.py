@@ -63,8 +63,16 @@ def _ricker(t_ns: np.ndarray, freq_ghz: float) -> np.ndarray:
     return (1.0 - 2.0 * a) * np.exp(-a)
 
 
-def sample_pool(seed: int) -> np.ndarray:
-    """float32 (POOL_FRAMES, FRAME_TRACES, N_SAMPLES): noise, a direct wave, one reflection."""
+INT16_COUNTS = 8000.0
+"""Counts of a direct wave of amplitude 1 in int16 frames (a 16-bit radar's scale)."""
+
+
+def sample_pool(seed: int, dtype: str = "float32") -> np.ndarray:
+    """(POOL_FRAMES, FRAME_TRACES, N_SAMPLES) of ``dtype``: noise, a direct wave, one reflection.
+
+    ``dtype`` is float32 or int16 (the direct wave at :data:`INT16_COUNTS` counts, as a 16-bit
+    radar records it; half the bytes per trace).
+    """
     rng = np.random.default_rng(seed)
     n = POOL_FRAMES * FRAME_TRACES
     t = (np.arange(N_SAMPLES) - TIME_ZERO_SAMPLE) * DT_NS
@@ -76,12 +84,18 @@ def sample_pool(seed: int) -> np.ndarray:
     samples = amp_direct * _ricker(t[None, :] - direct, f_ghz)
     samples += amp_refl * _ricker(t[None, :] - twt, f_ghz)
     samples += rng.normal(0.0, 0.005, (n, N_SAMPLES))
-    return samples.astype(np.float32).reshape(POOL_FRAMES, FRAME_TRACES, N_SAMPLES)
+    if dtype == "int16":
+        samples = np.round(samples * INT16_COUNTS).astype(np.int16)
+    elif dtype != "float32":
+        raise ValueError(f"frames hold float32 or int16 samples, not {dtype}")
+    return samples.astype(dtype).reshape(POOL_FRAMES, FRAME_TRACES, N_SAMPLES)
 
 
-def encode_frames(survey: str, cart: str, n_traces: int, seed: int = 0) -> list[bytes]:
+def encode_frames(
+    survey: str, cart: str, n_traces: int, seed: int = 0, dtype: str = "float32"
+) -> list[bytes]:
     """The wire form of ``n_traces // FRAME_TRACES`` frames with consecutive seq from 0."""
-    pool = sample_pool(seed)
+    pool = sample_pool(seed, dtype)
     start_s = time.time()
     return [
         encode_frame_at(survey, cart, pool, i, start_s) for i in range(n_traces // FRAME_TRACES)
@@ -91,7 +105,7 @@ def encode_frames(survey: str, cart: str, n_traces: int, seed: int = 0) -> list[
 def encode_frame_at(survey: str, cart: str, pool: np.ndarray, i: int, start_s: float) -> bytes:
     """The wire form of frame ``i``: seq ``i * FRAME_TRACES`` onwards, on a lawnmower path.
 
-    ``pool`` is :func:`sample_pool`'s float32 (POOL_FRAMES, FRAME_TRACES, N_SAMPLES); frame
+    ``pool`` is :func:`sample_pool`'s (POOL_FRAMES, FRAME_TRACES, N_SAMPLES); frame
     ``i`` carries block ``i % POOL_FRAMES``. Lines run along x, ``TRACES_PER_LINE`` traces
     each, alternating direction; ``t_s`` is ``start_s + seq / 2000``.
     """
@@ -119,7 +133,9 @@ def encode_frame_at(survey: str, cart: str, pool: np.ndarray, i: int, start_s: f
     return encode_frame(frame)
 
 
-def publisher_main(conn: Any, survey: str, cart: str, n_traces: int, seed: int) -> None:
+def publisher_main(
+    conn: Any, survey: str, cart: str, n_traces: int, seed: int, dtype: str = "float32"
+) -> None:
     """Child: encode every frame, then on each ("run", endpoint) put them all, as fast as it can.
 
     Messages sent: ("encoded", frames, bytes, seconds), ("started", t0), ("sent", t0, t1),
@@ -130,7 +146,7 @@ def publisher_main(conn: Any, survey: str, cart: str, n_traces: int, seed: int) 
 
     try:
         t = time.monotonic()
-        payloads = encode_frames(survey, cart, n_traces, seed)
+        payloads = encode_frames(survey, cart, n_traces, seed, dtype)
         conn.send(("encoded", len(payloads), sum(map(len, payloads)), time.monotonic() - t))
         while True:
             msg = conn.recv()
@@ -246,6 +262,37 @@ def _raw_baseline(ctx: Any, pub_conn: Any, pub_alive: Any, n_frames: int, procs:
     return {"seconds": last - t0, "frames": frames, "bytes": nbytes, "send_seconds": t_sent - t0}
 
 
+class CommitWatch:
+    """Fails a bench whose service rejects a frame, fails a batch or stops committing.
+
+    Parameters
+    ----------
+    service : Service
+        The service under test (its ``failure`` quotes its log).
+    expected : float
+        A-scans the bench waits for (for the message).
+    """
+
+    def __init__(self, service: Any, expected: float) -> None:
+        self.service, self.expected = service, expected
+        self.last, self.progress_at = -1.0, time.monotonic()
+
+    def check(self, counters: dict[str, float], stored: float, now: float) -> None:
+        """Raise the service's failure on a rejection, a failed batch or a stall."""
+        rejected = counters.get("scancloud_frames_rejected_total", 0.0)
+        failed = counters.get("scancloud_batches_failed_total", 0.0)
+        if rejected or failed:
+            raise self.service.failure(
+                f"the ingest rejected {rejected:g} frame(s) / failed {failed:g} batch(es)"
+            )
+        if stored > self.last:
+            self.last, self.progress_at = stored, now
+        elif now - self.progress_at > STALL_S:
+            raise self.service.failure(
+                f"no commit progress for {STALL_S:g} s ({stored:g} of {self.expected:g} stored)"
+            )
+
+
 def end_to_end(service: Service, pub_conn: Any, pub_alive: Any, survey: str, n_traces: int) -> dict:
     from clients.rest import ScanCloudClient
     from schemas.api import SurveyCreate
@@ -273,7 +320,8 @@ def end_to_end(service: Service, pub_conn: Any, pub_alive: Any, survey: str, n_t
 
         _, t0 = recv(pub_conn, 60, "the publisher to start (service)", alive)
         sent = None
-        stored, progress_at, last_stored = 0.0, time.monotonic(), -1.0
+        stored = 0.0
+        watch = CommitWatch(service, n_traces)
         deadline = time.monotonic() + max(300.0, n_traces / 1000.0)
         polls = 0
         while True:
@@ -288,18 +336,7 @@ def end_to_end(service: Service, pub_conn: Any, pub_alive: Any, survey: str, n_t
             if stored >= n_traces:
                 t_done = now
                 break
-            rejected = counters.get("scancloud_frames_rejected_total", 0.0)
-            failed = counters.get("scancloud_batches_failed_total", 0.0)
-            if rejected or failed:
-                raise service.failure(
-                    f"the ingest rejected {rejected:g} frame(s) / failed {failed:g} batch(es)"
-                )
-            if stored > last_stored:
-                last_stored, progress_at = stored, now
-            elif now - progress_at > STALL_S:
-                raise service.failure(
-                    f"no commit progress for {STALL_S:g} s ({stored:g} of {n_traces} stored)"
-                )
+            watch.check(counters, stored, now)
             if now > deadline:
                 raise service.failure(f"not all stored in time ({stored:g} of {n_traces})")
         if sent is None:

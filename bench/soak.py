@@ -2,7 +2,7 @@
 
 One run, one service (``scancloud serve`` as a child, default settings), one survey, one cart:
 
-1. *Capacity*: a burst of pre-encoded frames (100 A-scans x 512 float32 each) put as fast as
+1. *Capacity*: a burst of pre-encoded frames (100 A-scans x 512 int16 each) put as fast as
    Zenoh's blocking congestion control lets them, timed from the first put until the service
    reports every A-scan committed: :mod:`bench.ingest`'s publisher and measurement, unchanged.
 2. *Idle baseline*: the query mix below at the same rate on the idle service, same survey.
@@ -89,6 +89,9 @@ FULL_BASELINE_S = 30.0
 QUICK_BASELINE_S = 6.0
 LOAD_FRACTION = 0.8
 BUCKET_S = 0.1  # the token bucket holds 0.1 s of frames: a short stall is caught up, no more
+SAMPLE_DTYPE = "int16"
+"""16-bit samples, as field radars record them (GSSI, MALA, pulseEKKO): half the disk of
+float32, so that ten minutes at 80 % of this machine's capacity fit its disk."""
 MEM_WINDOW = 1.0 / 3.0  # warm-up, then the middle and the last third are compared
 TARGET_GROWTH_PCT = 10.0
 RATE_TOLERANCE = 0.97  # the stream "kept the rate" when it put >= 97 % of the target
@@ -96,7 +99,6 @@ QUERY_RATE_PER_S = 10.0
 SAMPLE_S = 1.0
 PROGRESS_S = 10.0
 DRAIN_POLL_S = 0.1
-STALL_S = 60.0
 DISK_FRACTION = 0.7
 CART = ingest.CART
 
@@ -179,7 +181,7 @@ def _stream_publisher_main(
     from clients.stream import CartPublisher, open_session
 
     try:
-        pool = ingest.sample_pool(seed)
+        pool = ingest.sample_pool(seed, SAMPLE_DTYPE)
         session = open_session(connect=[endpoint])
         try:
             pub = CartPublisher(session, survey, cart)
@@ -450,8 +452,8 @@ def _dir_bytes(path: Path) -> int:
 
 def _drain(service: Service, api: Any, expected: float) -> float:
     """Wait until ``/metrics`` counts ``expected`` A-scans committed; the time it took."""
-    started = progress_at = time.monotonic()
-    last = -1.0
+    started = time.monotonic()
+    watch = ingest.CommitWatch(service, expected)
     while True:
         service.check_alive()
         counters = ingest.metric_counters(api.metrics())
@@ -459,18 +461,7 @@ def _drain(service: Service, api: Any, expected: float) -> float:
         now = time.monotonic()
         if stored >= expected:
             return now - started
-        rejected = counters.get("scancloud_frames_rejected_total", 0.0)
-        failed = counters.get("scancloud_batches_failed_total", 0.0)
-        if rejected or failed:
-            raise service.failure(
-                f"the ingest rejected {rejected:g} frame(s) / failed {failed:g} batch(es)"
-            )
-        if stored > last:
-            last, progress_at = stored, now
-        elif now - progress_at > STALL_S:
-            raise service.failure(
-                f"no commit progress for {STALL_S:g} s ({stored:g} of {expected:g} stored)"
-            )
+        watch.check(counters, stored, now)
         time.sleep(DRAIN_POLL_S)
 
 
@@ -523,11 +514,17 @@ class _Run:
         cfg, survey, console = self.cfg, self.survey, self.console
         self.service.start()
         burst_proc, burst_conn = self._spawn(
-            "bench-soak-burst", ingest.publisher_main, survey, CART, cfg.burst_ascans, 0
+            "bench-soak-burst",
+            ingest.publisher_main,
+            survey,
+            CART,
+            cfg.burst_ascans,
+            0,
+            SAMPLE_DTYPE,
         )
         console.print(
             f"capacity: a burst of {cfg.burst_ascans:,} A-scans ({FRAME_TRACES} x {N_SAMPLES} "
-            "float32 per frame) at full speed ..."
+            f"{SAMPLE_DTYPE} per frame) at full speed ..."
         )
         recv(burst_conn, 600, "the burst publisher to encode its frames", self._alive(burst_proc))
         self.service.wait_ready()
@@ -594,7 +591,15 @@ class _Run:
         }
 
     def _check_disk(self, capacity: float, rate: float) -> dict[str, float]:
-        """Refuse a stream whose projected size exceeds ``DISK_FRACTION`` of the free space."""
+        """Refuse a stream whose projected size exceeds ``DISK_FRACTION`` of the free space.
+
+        The burst's store is checkpointed first (``POST /v1/admin/checkpoint``), so that the
+        bytes per A-scan are the compressed tables', not the write-ahead log's.
+        """
+        try:
+            httpx.post(f"{self.service.url}/v1/admin/checkpoint", timeout=120).raise_for_status()
+        except httpx.HTTPError as exc:  # the estimate then counts the WAL: larger, still safe
+            self.console.print(f"  (no checkpoint before the disk estimate: {exc})")
         per_ascan = _dir_bytes(self.data_dir) / self.cfg.burst_ascans
         need = per_ascan * rate * self.cfg.duration_s
         free = shutil.disk_usage(self.data_dir).free
@@ -663,7 +668,7 @@ def summarise(m: dict[str, Any], cfg: SoakConfig) -> dict[str, Any]:
         default=0.0,
     )
     return {
-        "frame": {"traces": FRAME_TRACES, "samples": N_SAMPLES, "dtype": "float32"},
+        "frame": {"traces": FRAME_TRACES, "samples": N_SAMPLES, "dtype": SAMPLE_DTYPE},
         "duration_s": cfg.duration_s,
         "capacity": {
             "ascans": n_burst,
@@ -760,7 +765,8 @@ def print_result(console: Console, r: dict[str, Any]) -> None:
     console.print(
         figures_table(
             f"Soak: {stored['sent']:,} A-scans in {st['seconds']:.0f} s ({r['frame']['traces']} "
-            f"x {r['frame']['samples']} float32 per frame), {r['queries']['rate_per_s']:g} "
+            f"x {r['frame']['samples']} {r['frame']['dtype']} per frame), "
+            f"{r['queries']['rate_per_s']:g} "
             "queries/s",
             ["figure", "soak", "baseline (same run)", "target", "met?"],
             rows,

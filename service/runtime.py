@@ -72,6 +72,8 @@ class Runtime:
 
     def close(self) -> None:
         if self.zenoh is not None:
+            self.zenoh.stop_receiving()
+        self.pipeline.stop()  # drains: its commits are still announced on Zenoh
+        if self.zenoh is not None:
             self.zenoh.close()
-        self.pipeline.stop()
         self.store.close()

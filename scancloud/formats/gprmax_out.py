@@ -20,24 +20,16 @@ from scancloud.formats.recording import (
     RecordingFormat,
     RecordingFormatError,
     antenna_freq,
+    import_reader,
     make_recording,
 )
 
-INSTALL_HINT = "pip install h5py (a dependency of scancloud: reinstall it)"
 """How to install what this reader needs."""
 
 COMPONENTS = ("Ex", "Ey", "Ez", "Hx", "Hy", "Hz", "Ix", "Iy", "Iz")
 """Receiver outputs that are real time-domain traces."""
 
 NS_PER_S = 1e9
-
-
-def _h5py() -> ModuleType:
-    try:
-        import h5py
-    except ImportError as exc:
-        raise ImportError(f"reading gprMax output needs h5py: {INSTALL_HINT}") from exc
-    return h5py
 
 
 def read_gprmax(
@@ -89,7 +81,7 @@ def read_gprmax(
         When the file is not HDF5, has no ``gprMax`` attribute, lacks the receiver or the
         component, or its sample interval.
     """
-    h5py = _h5py()
+    h5py = import_reader("h5py", "gprMax output")
     path = Path(path)
     if not path.is_file():
         raise RecordingFormatError(f"{path}: cannot read the gprMax output: no such file")

@@ -8,11 +8,13 @@ traces (no gain, no dewow, no time-zero shift).
 
 from __future__ import annotations
 
+import importlib
 import math
 import re
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -142,6 +144,23 @@ class Recording:
     def n_samples(self) -> int:
         """Samples per trace."""
         return int(self.traces.shape[1])
+
+
+def import_reader(module: str, what: str) -> ModuleType:
+    """Import the library a reader needs when it runs (a dependency of the project).
+
+    Raises
+    ------
+    ImportError
+        Naming the format and the package when it is not installed.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise ImportError(
+            f"reading {what} needs {module}: pip install {module} (a dependency of scancloud: "
+            "reinstall it)"
+        ) from exc
 
 
 def make_recording(path: Path, **fields: Any) -> Recording:

@@ -18,10 +18,10 @@ from scancloud.formats.recording import (
     RecordingFormat,
     RecordingFormatError,
     antenna_freq,
+    import_reader,
     make_recording,
 )
 
-INSTALL_HINT = "pip install segyio (a dependency of scancloud: reinstall it)"
 """How to install what this reader needs."""
 
 PS_PER_NS = 1e3
@@ -32,14 +32,6 @@ FORMAT_BITS = {1: 32, 2: 32, 3: 16, 5: 32, 6: 64, 8: 8, 9: 64, 10: 32, 11: 16, 1
 FEET_M = 0.3048
 _MEASUREMENT_FEET = 2
 _COORD_LENGTH_UNITS = (0, 1)
-
-
-def _segyio() -> ModuleType:
-    try:
-        import segyio
-    except ImportError as exc:
-        raise ImportError(f"reading SEG-Y needs segyio: {INSTALL_HINT}") from exc
-    return segyio
 
 
 def read_segy(
@@ -89,7 +81,7 @@ def read_segy(
     scaled by 10**6, the usual GPR convention): this reader takes ``dt_ns = value / 1000``.
     Give ``dt_ns`` for a file written with another convention.
     """
-    segyio = _segyio()
+    segyio = import_reader("segyio", "SEG-Y")
     path = Path(path)
     if not path.is_file():
         raise RecordingFormatError(f"{path}: cannot read the SEG-Y file: no such file")

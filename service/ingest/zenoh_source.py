@@ -105,7 +105,12 @@ class ZenohSource:
         )
         self._put(analyses_key(msg.survey), msg)
 
-    def close(self) -> None:
+    def stop_receiving(self) -> None:
+        """Take no more frames (the pipeline then drains, announcing what it commits)."""
         self._sub.undeclare()
         self._thread.join(5)
+
+    def close(self) -> None:
+        """Close the session: after the pipeline stopped, so its last events go out."""
+        self.pipeline.on_commit = None
         self.session.close()
