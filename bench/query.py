@@ -148,19 +148,28 @@ def build_store(data_dir: Path, survey: str, n_points: int, seed: int = 0) -> di
     }
 
 
-def random_boxes(n: int, seed: int = 1) -> list[dict[str, float]]:
+def random_boxes(
+    n: int,
+    seed: int = 1,
+    x_span_m: float = AREA_M,
+    y_span_m: float = AREA_M,
+    depth_span_m: float = MAX_DEPTH_M,
+    box_xy_m: float = BOX_XY_M,
+    box_depth_m: float = BOX_DEPTH_M,
+) -> list[dict[str, float]]:
+    """``n`` seeded query boxes (``box_xy_m`` square, ``box_depth_m`` deep) inside the spans."""
     rng = np.random.default_rng(seed)
-    x = rng.uniform(0.0, AREA_M - BOX_XY_M, n)
-    y = rng.uniform(0.0, AREA_M - BOX_XY_M, n)
-    d = rng.uniform(0.0, MAX_DEPTH_M - BOX_DEPTH_M, n)
+    x = rng.uniform(0.0, x_span_m - box_xy_m, n)
+    y = rng.uniform(0.0, y_span_m - box_xy_m, n)
+    d = rng.uniform(0.0, depth_span_m - box_depth_m, n)
     return [
         {
             "x_min_m": round(float(x[i]), 3),
-            "x_max_m": round(float(x[i]) + BOX_XY_M, 3),
+            "x_max_m": round(float(x[i]) + box_xy_m, 3),
             "y_min_m": round(float(y[i]), 3),
-            "y_max_m": round(float(y[i]) + BOX_XY_M, 3),
+            "y_max_m": round(float(y[i]) + box_xy_m, 3),
             "depth_min_m": round(float(d[i]), 3),
-            "depth_max_m": round(float(d[i]) + BOX_DEPTH_M, 3),
+            "depth_max_m": round(float(d[i]) + box_depth_m, 3),
         }
         for i in range(n)
     ]

@@ -66,7 +66,7 @@ import numpy as np
 from rich.console import Console
 from rich.markup import escape
 
-from bench import ingest
+from bench import ingest, query
 from bench._procs import (
     BenchError,
     Service,
@@ -323,22 +323,16 @@ def memory_figures(samples: list[Sample], t0: float, t1: float) -> dict[str, Any
 
 # -- the query mix (this process) --------------------------------------------------------
 def _boxes(n: int, seed: int) -> list[dict[str, float]]:
-    rng = np.random.default_rng(seed)
-    x = rng.uniform(0.0, ingest.TRACES_PER_LINE * ingest.TRACE_SPACING_M - BOX_XY_M, n)
-    y = rng.uniform(0.0, BOX_Y_MAX_M, n)
-    d = rng.uniform(0.0, BOX_DEPTH_MAX_M - BOX_DEPTH_M, n)
-    return [
-        {
-            "x_min_m": round(float(x[i]), 3),
-            "x_max_m": round(float(x[i]) + BOX_XY_M, 3),
-            "y_min_m": round(float(y[i]), 3),
-            "y_max_m": round(float(y[i]) + BOX_XY_M, 3),
-            "depth_min_m": round(float(d[i]), 3),
-            "depth_max_m": round(float(d[i]) + BOX_DEPTH_M, 3),
-            "limit": POINTS_LIMIT,
-        }
-        for i in range(n)
-    ]
+    boxes = query.random_boxes(
+        n,
+        seed,
+        x_span_m=ingest.TRACES_PER_LINE * ingest.TRACE_SPACING_M,
+        y_span_m=BOX_Y_MAX_M + BOX_XY_M,
+        depth_span_m=BOX_DEPTH_MAX_M,
+        box_xy_m=BOX_XY_M,
+        box_depth_m=BOX_DEPTH_M,
+    )
+    return [{**box, "limit": POINTS_LIMIT} for box in boxes]
 
 
 @dataclass
