@@ -28,7 +28,7 @@ from schemas.keys import (
     event_kind,
     survey_event_subscriptions,
 )
-from schemas.zenoh_config import ZenohTls, zenoh_config_json5
+from schemas.zenoh_config import BLOCK_CLOSE_S, LEASE_S, ZenohTls, zenoh_config_json5
 
 TLS_ENV = (
     "SCANCLOUD_ZENOH_TLS_ROOT_CA",
@@ -49,12 +49,23 @@ def open_session(
     connect: list[str] | None = None,
     mode: str = "peer",
     tls: ZenohTls | None = None,
+    block_close_s: float = BLOCK_CLOSE_S,
+    lease_s: float = LEASE_S,
 ) -> zenoh.Session:
     """A Zenoh session configured the ScanCloud way (explicit endpoints, no multicast).
 
-    ``tls`` (default :func:`tls_from_env`) for ``tls/`` endpoints (docs/security.md).
+    ``tls`` (default :func:`tls_from_env`) for ``tls/`` endpoints (docs/security.md);
+    ``block_close_s``, ``lease_s``: how long a blocked put waits, and how long a silent link
+    lasts, before Zenoh gives the link up (:func:`schemas.zenoh_config.zenoh_config_json5`).
     """
-    conf = zenoh_config_json5(listen or [], connect or [], mode, tls=tls or tls_from_env())
+    conf = zenoh_config_json5(
+        listen or [],
+        connect or [],
+        mode,
+        tls=tls or tls_from_env(),
+        block_close_s=block_close_s,
+        lease_s=lease_s,
+    )
     return zenoh.open(zenoh.Config.from_json5(conf))
 
 

@@ -10,6 +10,11 @@ import json
 from dataclasses import dataclass
 from typing import Literal
 
+BLOCK_CLOSE_S = 120.0
+"""Seconds a blocked put waits before Zenoh closes the link (see :func:`zenoh_config_json5`)."""
+LEASE_S = 60.0
+"""Seconds of silence after which a peer gives a session's link up (:func:`zenoh_config_json5`)."""
+
 
 @dataclass(frozen=True)
 class ZenohTls:
@@ -52,6 +57,8 @@ def zenoh_config_json5(
     mode: Literal["peer", "client"] = "peer",
     multicast_scouting: bool = False,
     tls: ZenohTls | None = None,
+    block_close_s: float = BLOCK_CLOSE_S,
+    lease_s: float = LEASE_S,
 ) -> str:
     """JSON5 configuration of a Zenoh session.
 
@@ -66,6 +73,19 @@ def zenoh_config_json5(
         Off by default: discovery goes only through the explicit endpoints.
     tls : ZenohTls, optional
         Certificates of ``tls/`` endpoints (docs/security.md).
+    block_close_s : float
+        How long a put of a blocking (reliable, non-droppable) message may wait for room in
+        the link's queue before Zenoh closes the link. Zenoh's own default is 5 s: an ingest
+        that pushes back for longer (a DuckDB checkpoint of a big store) then loses the link,
+        and the puts made until it is reopened go nowhere (measured: 1.3 M frames of 1.37 M
+        in 40 s with two 8 s stalls). Back-pressure must not turn into loss, so ScanCloud
+        waits :data:`BLOCK_CLOSE_S`.
+    lease_s : float
+        The lease this session announces: a peer that has heard nothing from it for that long
+        closes the link. While the ingest pushes back, its side of the link reads nothing, so
+        Zenoh's 10 s default closes the link under a stall of 10 s (measured: a 13 s stall lost
+        646 of 30,474 frames, without a warning). :data:`LEASE_S` outlasts the ingest's stalls;
+        a killed peer is still found at once, as its connection resets.
     """
     conf = {
         "mode": mode,
@@ -73,6 +93,15 @@ def zenoh_config_json5(
         "listen": {"endpoints": list(listen)},
         "connect": {"endpoints": list(connect)},
     }
+    link: dict = {
+        "tx": {
+            "lease": int(lease_s * 1e3),
+            "queue": {
+                "congestion_control": {"block": {"wait_before_close": int(block_close_s * 1e6)}}
+            },
+        }
+    }
     if tls is not None:
-        conf["transport"] = {"link": {"tls": tls.link_config()}}
+        link["tls"] = tls.link_config()
+    conf["transport"] = {"link": link}
     return json.dumps(conf)

@@ -21,6 +21,7 @@ import zenoh
 from cli.main import app
 from clients.rest import TOKEN_ENV
 from clients.stream import TLS_ENV
+from schemas.zenoh_config import zenoh_config_json5
 from service.policy.settings import PolicySettings
 from service.settings import ServiceSettings
 from workers.adaptive_cart import AdaptiveCartSettings
@@ -109,6 +110,14 @@ def test_the_tokens_come_from_the_environment_never_from_the_file() -> None:
     assert "SCANCLOUD_DEV_MODE" not in service_env
     assert SERVICES["policy"]["environment"]["SCANCLOUD_POLICY_ADMIN_TOKEN"].startswith("${")
     assert all(s["environment"]["SCANCLOUD_ZENOH_MODE"] == "client" for s in OURS.values())
+
+
+@pytest.mark.parametrize("name", ["zenoh-router.json5", "zenoh-router.secure.json5"])
+def test_the_routers_wait_out_back_pressure_as_every_session_does(name: str) -> None:
+    router = zenoh.Config.from_file(str(ROOT / "deploy" / name))
+    session = zenoh.Config.from_json5(zenoh_config_json5(["tcp/127.0.0.1:7447"]))
+    for key in ("transport/link/tx/lease", "transport/link/tx/queue/congestion_control/block"):
+        assert router.get_json(key) == session.get_json(key), key
 
 
 def test_the_secure_router_names_the_certificates_make_certs_writes() -> None:

@@ -1,0 +1,86 @@
+"""Back-pressure never turns into loss: an ingest that stops reading for longer than Zenoh's
+defaults allow (a blocked put closes the link after 5 s, a silent peer's link is closed after
+its 10 s lease) must not lose the cart's frames.
+
+Two real Zenoh sessions on loopback, configured as every ScanCloud process configures them
+(:func:`clients.stream.open_session`). The subscriber reads through a small FIFO channel, as
+the ingest does, and stops reading for a while after a few frames (a long checkpoint); the
+publisher puts fragmented (100 kB) frames with blocking congestion control meanwhile. The
+control cases prove the test can fail: with Zenoh's defaults the same stall loses frames, and
+so does a shorter one under a 2 s lease. (Which of the two closes the link first varies from
+run to run under the defaults; a blocked put alone did not close it reliably within 8 s.)
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+
+import pytest
+import zenoh
+
+from clients.local_service import free_port
+from clients.stream import CartPublisher, open_session
+from schemas.keys import ASCAN_SUBSCRIPTION
+
+N_FRAMES = 120
+FRAME_BYTES = 100_000  # over Zenoh's 64 kB batch: every frame travels in fragments
+STALL_AFTER = 10
+STALL_S = 11.0  # longer than Zenoh's default 5 s wait_before_close and 10 s lease
+DRAIN_S = 20.0
+ZENOH_DEFAULTS = {"block_close_s": 5.0, "lease_s": 10.0}
+
+
+def _stream_through_a_stall(stall_s: float, **session: float) -> list[int]:
+    """The frame indices the stalled subscriber received, in order."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    sub_session = open_session(listen=[endpoint])
+    pub_session = None
+    received: list[int] = []
+    try:
+        sub = sub_session.declare_subscriber(ASCAN_SUBSCRIPTION, zenoh.handlers.FifoChannel(4))
+        last_at = [time.monotonic()]
+
+        def consume() -> None:
+            for sample in sub:
+                received.append(struct.unpack_from("<I", sample.payload.to_bytes())[0])
+                last_at[0] = time.monotonic()
+                if len(received) == STALL_AFTER:
+                    time.sleep(stall_s)
+
+        reader = threading.Thread(target=consume, daemon=True)
+        reader.start()
+        pub_session = open_session(connect=[endpoint], **session)
+        pub = CartPublisher(pub_session, "s", "c")
+        assert pub.wait_for_subscriber(10.0)
+        filler = bytes(FRAME_BYTES - 4)
+        for i in range(N_FRAMES):
+            pub.publish_payload(struct.pack("<I", i) + filler, 1)
+        deadline = time.monotonic() + DRAIN_S
+        while len(received) < N_FRAMES and time.monotonic() < deadline:
+            if time.monotonic() - last_at[0] > stall_s + 3.0:
+                break  # nothing more is coming
+            time.sleep(0.05)
+        return list(received)
+    finally:
+        if pub_session is not None:
+            pub_session.close()
+        sub_session.close()
+
+
+def test_a_stall_longer_than_zenohs_defaults_loses_nothing() -> None:
+    assert _stream_through_a_stall(STALL_S) == list(range(N_FRAMES))
+
+
+@pytest.mark.parametrize(
+    ("stall_s", "setting"),
+    [(STALL_S, ZENOH_DEFAULTS), (4.0, {"lease_s": 2.0})],
+    ids=["zenoh-defaults", "short-lease"],
+)
+def test_control_a_short_close_or_lease_does_lose_frames(
+    stall_s: float, setting: dict[str, float]
+) -> None:
+    received = _stream_through_a_stall(stall_s, **setting)
+    assert len(received) < N_FRAMES  # the link was closed under the blocked puts
+    assert received[:STALL_AFTER] == list(range(STALL_AFTER))
