@@ -46,6 +46,7 @@ A-scans) exceeds ``DISK_FRACTION`` of the free space.
 
 from __future__ import annotations
 
+import itertools
 import json
 import multiprocessing as mp
 import os
@@ -80,6 +81,7 @@ from bench._procs import (
 )
 from bench.ingest import FRAME_TRACES, N_SAMPLES
 from clients.rest import ScanCloudClient
+from schemas.zenoh_config import LEASE_S
 
 FULL_DURATION_S = 600.0
 QUICK_DURATION_S = 60.0
@@ -99,7 +101,18 @@ QUERY_RATE_PER_S = 10.0
 SAMPLE_S = 1.0
 PROGRESS_S = 10.0
 DRAIN_POLL_S = 0.1
+DRAIN_QUIET_S = 20.0  # the drain gives up on A-scans that never come after this long
 DISK_FRACTION = 0.7
+# DuckDB keeps the blocks that queries read (its BASE_TABLE memory) until its memory_limit:
+# with the service's default 4 GB that cache grows with the store for the whole 10 minutes
+# (measured: 680 -> 1,144 MB between the thirds, while the RSS outside DuckDB grew 3.4 %),
+# and with 1 GB it filled only at 460 s. The soak sets a limit the cache fills during the
+# warm-up, so that what grows after it is not a bounded cache.
+DUCKDB_MEMORY_LIMIT = "512MB"
+DUCKDB_TAGS_SQL = (
+    "SELECT tag, memory_usage_bytes FROM duckdb_memory() WHERE memory_usage_bytes > 0 "
+    "ORDER BY memory_usage_bytes DESC"
+)
 CART = ingest.CART
 
 BOX_XY_M = 1.0
@@ -168,7 +181,14 @@ class TokenBucket:
 
 
 def _stream_publisher_main(
-    conn: Any, endpoint: str, survey: str, cart: str, first_frame: int, sent: Any, seed: int
+    conn: Any,
+    endpoint: str,
+    survey: str,
+    cart: str,
+    first_frame: int,
+    sent: Any,
+    seed: int,
+    log_path: str,
 ) -> None:
     """Child: connect, then on ("go", ascans_per_s, duration_s) encode and put paced frames.
 
@@ -176,11 +196,17 @@ def _stream_publisher_main(
     (seq continues after the burst). ``sent`` (a shared int64) holds the A-scans put so far.
     Messages: ("ready",) once the ingest subscribes; ("sent", frames, ascans, t0, t1,
     encode_s, put_s) after the last put (``time.monotonic()``); ("error", text). The session
-    stays open until ("close",), so nothing still queued is dropped.
+    stays open until ("close",), so nothing still queued is dropped. Zenoh's own warnings
+    and errors (a link closed under back-pressure, a reconnection) go to ``log_path``.
     """
+    import zenoh
+
     from clients.stream import CartPublisher, open_session
 
     try:
+        log_fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        os.dup2(log_fd, 2)  # Zenoh's Rust logger writes to stderr
+        zenoh.init_log_from_env_or("warn")
         pool = ingest.sample_pool(seed, SAMPLE_DTYPE)
         session = open_session(connect=[endpoint])
         try:
@@ -224,6 +250,19 @@ def _stream_publisher_main(
         return
     except Exception as exc:
         conn.send(("error", f"stream publisher: {exc!r}"))
+
+
+def _zenoh_log_summary(path: Path) -> dict[str, Any]:
+    """Zenoh's warnings and errors in the publisher's log: counts and the first few lines."""
+    lines = path.read_text(errors="replace").splitlines() if path.exists() else []
+    flagged = [ln for ln in lines if "WARN" in ln or "ERROR" in ln]  # ANSI-coloured levels
+    closed = [ln for ln in flagged if "Closing transport" in ln]
+    return {
+        "path": str(path),
+        "warnings_and_errors": len(flagged),
+        "links_closed": len(closed),
+        "first": flagged[:5],
+    }
 
 
 # -- the service's memory and progress (a thread of this process) ------------------------
@@ -295,6 +334,25 @@ def _median_mb(values: list[int | None]) -> float | None:
     return statistics.median(known) / 1e6 if known else None
 
 
+def longest_commit_gap_s(samples: list[Sample]) -> float:
+    """Longest time between two samples whose committed count rose (the ingest's stalls, at
+    the monitor's one-second resolution)."""
+    times = [s.t for s in samples if s.stored is not None]
+    stored = [s.stored for s in samples if s.stored is not None]
+    rises = [times[0]] if times else []
+    rises += [t for t, a, b in zip(times[1:], stored, stored[1:], strict=False) if b > a]
+    return max((b - a for a, b in itertools.pairwise(rises)), default=0.0)
+
+
+def _outside_duckdb(samples: list[Sample]) -> list[int | None]:
+    """RSS less DuckDB's own accounted memory, per sample (None where DuckDB did not answer)."""
+    return [None if s.duckdb_bytes is None else s.rss_bytes - s.duckdb_bytes for s in samples]
+
+
+def _growth(first: float | None, last: float | None) -> float | None:
+    return None if first is None or last is None else (last / first - 1.0) * 100.0
+
+
 def memory_figures(samples: list[Sample], t0: float, t1: float) -> dict[str, Any]:
     """RSS growth over the stream ``[t0, t1]`` (see the module docstring) and MB figures."""
     span = t1 - t0
@@ -313,6 +371,9 @@ def memory_figures(samples: list[Sample], t0: float, t1: float) -> dict[str, Any
         "trough_last_mb": min(s.rss_bytes for s in last) / 1e6,
         "duckdb_window_first_mb": _median_mb([s.duckdb_bytes for s in first]),
         "duckdb_window_last_mb": _median_mb([s.duckdb_bytes for s in last]),
+        "outside_duckdb_growth_pct": _growth(
+            _median_mb(_outside_duckdb(first)), _median_mb(_outside_duckdb(last))
+        ),
         "stream_start_mb": stream[0].rss_bytes / 1e6,
         "stream_end_mb": stream[-1].rss_bytes / 1e6,
         "stream_peak_mb": max(s.rss_bytes for s in stream) / 1e6,
@@ -444,18 +505,23 @@ def _dir_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
-def _drain(service: Service, api: Any, expected: float) -> float:
-    """Wait until ``/metrics`` counts ``expected`` A-scans committed; the time it took."""
-    started = time.monotonic()
-    watch = ingest.CommitWatch(service, expected)
+def _drain(service: Service, api: Any, expected: float) -> tuple[float, bool]:
+    """Wait until ``/metrics`` counts ``expected`` A-scans committed, or until the count has
+    not moved for ``DRAIN_QUIET_S`` (frames rejected or lost: the count says how many);
+    (seconds waited, whether every A-scan was committed)."""
+    started = last_change = time.monotonic()
+    last = -1.0
     while True:
         service.check_alive()
         counters = ingest.metric_counters(api.metrics())
         stored = counters.get("scancloud_traces_stored_total", 0.0)
         now = time.monotonic()
         if stored >= expected:
-            return now - started
-        watch.check(counters, stored, now)
+            return now - started, True
+        if stored > last:
+            last, last_change = stored, now
+        elif now - last_change > DRAIN_QUIET_S:
+            return last_change - started, False
         time.sleep(DRAIN_POLL_S)
 
 
@@ -483,10 +549,15 @@ class _Run:
     def __init__(self, console: Console, data_dir: Path, survey: str, cfg: SoakConfig) -> None:
         self.console, self.data_dir, self.survey, self.cfg = console, data_dir, survey, cfg
         self.ctx = mp.get_context("spawn")
-        self.service = Service(data_dir, "bench-soak")
+        self.service = Service(
+            data_dir, "bench-soak", env={"SCANCLOUD_DUCKDB_MEMORY_LIMIT": DUCKDB_MEMORY_LIMIT}
+        )
         self.sent = self.ctx.Value("q", 0, lock=False)  # A-scans the stream has put
         self.procs: list = []
         self.monitor: Monitor | None = None
+        self.publisher_log = self.service.log_path.with_name(
+            self.service.log_path.name.replace("-service-", "-publisher-")
+        )
 
     def _spawn(self, name: str, target: Callable, *args: Any) -> tuple[Any, Any]:
         conn, child = self.ctx.Pipe()
@@ -532,6 +603,7 @@ class _Run:
             cfg.burst_ascans // FRAME_TRACES,
             self.sent,
             1,
+            str(self.publisher_log),
         )
         recv(stream_conn, 120, "the stream publisher to connect", self._alive(stream_proc))
         self.monitor = Monitor(self.service.proc.pid, self.service.url, lambda: self.sent.value)
@@ -564,10 +636,11 @@ class _Run:
             stream_conn, 30, "the stream publisher to finish", self._alive(stream_proc)
         )
         with ScanCloudClient(self.service.url) as api, self.service.guard("soak drain"):
-            drain_s = _drain(self.service, api, cfg.burst_ascans + ascans)
+            drain_s, drained = _drain(self.service, api, cfg.burst_ascans + ascans)
             stream_conn.send(("close",))
             counted = _count_stream(api, survey, cfg.burst_ascans)
             counters = ingest.metric_counters(api.metrics())
+            duckdb_tags = {str(t): int(b) for t, b in api.query(DUCKDB_TAGS_SQL).rows}
         self.monitor.stop()
         return {
             "burst": burst,
@@ -580,8 +653,11 @@ class _Run:
             "samples": list(self.monitor.samples),
             "stream": (frames, ascans, t0, t1, encode_s, put_s),
             "drain_s": drain_s,
+            "drained": drained,
+            "publisher_log": _zenoh_log_summary(self.publisher_log),
             "counted": counted,
             "counters": counters,
+            "duckdb_tags": duckdb_tags,
         }
 
     def _check_disk(self, capacity: float, rate: float) -> dict[str, float]:
@@ -621,10 +697,11 @@ class _Run:
             if time.monotonic() < next_at[0] or not samples:
                 return
             s = samples[-1]
+            duck = None if s.duckdb_bytes is None else s.duckdb_bytes / 1e6
             committed = "?" if s.stored is None else f"{s.stored - self.cfg.burst_ascans:,.0f}"
             self.console.print(
                 f"  {next_at[0] - t_start:4.0f} s: sent {s.sent:,}, committed {committed}, "
-                f"service RSS {s.rss_bytes / 1e6:,.0f} MB, "
+                f"service RSS {s.rss_bytes / 1e6:,.0f} MB (DuckDB {_mb(duck)} MB), "
                 f"{sum(map(len, load.times.values())):,} queries"
             )
             next_at[0] += PROGRESS_S
@@ -681,7 +758,9 @@ def summarise(m: dict[str, Any], cfg: SoakConfig) -> dict[str, Any]:
             "publisher_encode_seconds": encode_s,
             "publisher_put_seconds": put_s,
             "drain_seconds": m["drain_s"],
+            "publisher_zenoh_log": m["publisher_log"],
             "max_backlog_ascans": backlog,
+            "longest_commit_gap_s": longest_commit_gap_s(stream_samples),
             **m["disk"],
         },
         "stored": {
@@ -689,6 +768,9 @@ def summarise(m: dict[str, Any], cfg: SoakConfig) -> dict[str, Any]:
             "sent": ascans,
             "lost": ascans - counted["distinct_seq"],
             "duplicates_dropped": m["counters"].get("scancloud_traces_duplicate_total", 0.0),
+            "frames_rejected": m["counters"].get("scancloud_frames_rejected_total", 0.0),
+            "batches_failed": m["counters"].get("scancloud_batches_failed_total", 0.0),
+            "drained": m["drained"],
             "nothing_lost": nothing_lost,
         },
         "memory": {
@@ -696,6 +778,8 @@ def summarise(m: dict[str, Any], cfg: SoakConfig) -> dict[str, Any]:
             "ready_mb": samples[0].rss_bytes / 1e6,
             "idle_mb": _median_mb([s.rss_bytes for s in m["idle_samples"]]),
             "duckdb_idle_mb": _median_mb([s.duckdb_bytes for s in m["idle_samples"]]),
+            "duckdb_memory_limit": DUCKDB_MEMORY_LIMIT,
+            "duckdb_by_tag_at_end_mb": {k: v / 1e6 for k, v in m["duckdb_tags"].items()},
             "run_peak_mb": max(s.rss_bytes for s in samples) / 1e6,
             "definition": (
                 "median VmRSS of the service over the last third of the stream / median over "
@@ -728,6 +812,10 @@ def _mb(value: float | None) -> str:
     return "?" if value is None else f"{value:,.0f}"
 
 
+def _pct(value: float | None) -> str:
+    return "?" if value is None else f"{value:+.1f} %"
+
+
 def print_result(console: Console, r: dict[str, Any]) -> None:
     st, stored, mem, cap = r["stream"], r["stored"], r["memory"], r["capacity"]
     idle_q, load_q = r["queries"]["idle"], r["queries"]["load"]
@@ -748,12 +836,25 @@ def print_result(console: Console, r: dict[str, Any]) -> None:
         ["RSS MB start/end/peak", f"{_mb(mem['stream_start_mb'])} / "
          f"{_mb(mem['stream_end_mb'])} / {_mb(mem['stream_peak_mb'])}", "", "", ""],
         ["DuckDB memory MB", f"{_mb(mem['duckdb_window_first_mb'])} -> "
-         f"{_mb(mem['duckdb_window_last_mb'])}", f"idle {_mb(mem['duckdb_idle_mb'])}", "", ""],
+         f"{_mb(mem['duckdb_window_last_mb'])}", f"idle {_mb(mem['duckdb_idle_mb'])}",
+         f"memory_limit {mem['duckdb_memory_limit']}", ""],
+        ["DuckDB MB by tag, at the end", ", ".join(
+            f"{k} {v:,.0f}" for k, v in mem["duckdb_by_tag_at_end_mb"].items() if v >= 1
+        ), "", "", ""],
+        ["RSS outside DuckDB, growth", _pct(mem["outside_duckdb_growth_pct"]), "", "", ""],
+        ["frames rejected / batches failed", f"{stored['frames_rejected']:g} / "
+         f"{stored['batches_failed']:g}", "", "0 / 0",
+         yes if not (stored["frames_rejected"] or stored["batches_failed"]) else no],
+        ["publisher: Zenoh links closed / warnings",
+         f"{st['publisher_zenoh_log']['links_closed']} / "
+         f"{st['publisher_zenoh_log']['warnings_and_errors']}", "", "0", ""],
         ["query p50 / p99 ms", f"{load_q['all']['p50_ms']:.1f} / {load_q['all']['p99_ms']:.1f}",
          f"idle {idle_q['all']['p50_ms']:.1f} / {idle_q['all']['p99_ms']:.1f}", "printed", ""],
         ["queries / errors", f"{load_q['all']['n']:,} / {load_q['all']['errors']}",
          f"{idle_q['all']['n']:,} / {idle_q['all']['errors']}", "", ""],
         ["max backlog, A-scans", f"{st['max_backlog_ascans']:,.0f}", "", "", ""],
+        ["longest stall of commits, s", f"{st['longest_commit_gap_s']:.0f}",
+         "", f"< Zenoh lease {LEASE_S:g}", ""],
         ["s: last put -> stored", f"{st['drain_seconds']:.2f}", "", "", ""],
     ]  # fmt: skip
     console.print(

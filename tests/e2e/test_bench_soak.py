@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.soak import QueryKind, TokenBucket
+from bench.soak import DUCKDB_MEMORY_LIMIT, QueryKind, TokenBucket
 from tests.conftest import run_cli
 
 
@@ -53,6 +53,10 @@ def test_bench_soak_quick_stores_everything_and_reports_memory_and_p99() -> None
         cap["ascans"] + stored["sent"] - 1,
     )
     assert stored["lost"] == 0 and stored["nothing_lost"] is True
+    assert stored["frames_rejected"] == stored["batches_failed"] == 0 and stored["drained"]
+    zlog = stream["publisher_zenoh_log"]
+    assert zlog["links_closed"] == 0, zlog  # back-pressure never closed the cart's link
+    assert 0 <= stream["longest_commit_gap_s"] <= stream["seconds"]
     assert "nothing lost: yes" in text
 
     mem = result["memory"]
@@ -64,6 +68,11 @@ def test_bench_soak_quick_stores_everything_and_reports_memory_and_p99() -> None
     )
     assert min(mem["window_samples"]) >= 1 and mem["samples"] >= 30
     assert mem["target_growth_pct"] == 10
+    assert mem["duckdb_memory_limit"] == DUCKDB_MEMORY_LIMIT
+    assert mem["duckdb_by_tag_at_end_mb"] and all(
+        v > 0 for v in mem["duckdb_by_tag_at_end_mb"].values()
+    )
+    assert mem["outside_duckdb_growth_pct"] is not None
     assert mem["met"] is (mem["growth_pct"] <= 10)
     assert len(mem["series"]) == mem["samples"]
     assert all(len(row) == len(mem["series_columns"]) for row in mem["series"])
