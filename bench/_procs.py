@@ -24,6 +24,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from bench.report import record_table
 from clients.local_service import LocalService, ServiceExitedError
 from clients.rest import ApiError
 
@@ -84,6 +85,25 @@ def percentiles_ms(seconds: list[float] | np.ndarray) -> dict[str, float]:
 
 
 def figures_table(title: str, columns: list[str], rows: list[list[str]]) -> Table:
+    """A benchmark's table of figures (and their baselines) to print.
+
+    Inside :func:`bench.report.recording` the table is also recorded for the Markdown report.
+
+    Parameters
+    ----------
+    title : str
+        The title, left-justified above the table (rich markup allowed).
+    columns : list of str
+        Column headers.
+    rows : list of list of str
+        The cells, row by row (rich markup allowed).
+
+    Returns
+    -------
+    rich.table.Table
+        The table, ready for ``console.print``.
+    """
+    record_table(title, columns, rows)
     table = Table(*columns, title=title, title_justify="left")
     for row in rows:
         table.add_row(*row)

@@ -14,9 +14,8 @@ import duckdb
 import numpy as np
 import pyarrow as pa
 from rich.console import Console
-from rich.table import Table
 
-from bench._procs import machine_info, print_machine
+from bench._procs import figures_table, machine_info, print_machine
 from service.store import raw_segments
 
 N_SAMPLES = 512
@@ -70,12 +69,16 @@ def main(console: Console, quick: bool = False) -> dict:
                 folder, samples, "SMALLINT[512]", batch
             ),
         }
-    table = Table(title=f"raw-trace layout: {n:,} traces x {N_SAMPLES} samples, batches of {batch}")
-    table.add_column("layout")
-    table.add_column("traces/s", justify="right")
-    table.add_column("vs DuckDB FLOAT[512]", justify="right")
     base = figures["duckdb_float_array_traces_per_s"]
-    for name, value in figures.items():
-        table.add_row(name.removesuffix("_traces_per_s"), f"{value:,.0f}", f"{value / base:.1f}x")
-    console.print(table)
+    rows = [
+        [name.removesuffix("_traces_per_s"), f"{value:,.0f}", f"{value / base:.1f}x"]
+        for name, value in figures.items()
+    ]
+    console.print(
+        figures_table(
+            f"raw-trace layout: {n:,} traces x {N_SAMPLES} samples, batches of {batch}",
+            ["layout", "traces/s", "vs DuckDB FLOAT[512]"],
+            rows,
+        )
+    )
     return figures

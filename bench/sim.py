@@ -14,9 +14,8 @@ from pathlib import Path
 
 import numpy as np
 from rich.console import Console
-from rich.table import Table
 
-from bench._procs import machine_info, print_machine
+from bench._procs import figures_table, machine_info, print_machine
 from scancloud.forward import simulate_ascans
 from scancloud.scene import Sphere, default_scene
 from scancloud.trajectory import lawnmower
@@ -81,19 +80,23 @@ def main(console: Console, quick: bool = False) -> dict:
         figures["gprmax_2d_seconds_per_trace"] = gprmax_seconds_per_trace(1 if quick else 3)
     except ImportError as exc:
         console.print(f"[yellow]gprMax baseline skipped: {exc}[/yellow]")
-    table = Table(title="Forward engines, same scene (512 samples, one sphere + clutter)")
-    table.add_column("engine")
-    table.add_column("A-scans/s", justify="right")
-    table.add_column("s per A-scan", justify="right")
     fast = figures["fast_traces_per_s_frames_of_100"]
-    table.add_row("fast, frames of 100 (the cart)", f"{fast:,.0f}", f"{1 / fast:.2e}")
     batch = figures["fast_traces_per_s_batches_of_2000"]
-    table.add_row("fast, batches of 2000", f"{batch:,.0f}", f"{1 / batch:.2e}")
+    rows = [
+        ["fast, frames of 100 (the cart)", f"{fast:,.0f}", f"{1 / fast:.2e}"],
+        ["fast, batches of 2000", f"{batch:,.0f}", f"{1 / batch:.2e}"],
+    ]
     gpr = figures.get("gprmax_2d_seconds_per_trace")
     if gpr is not None:
-        table.add_row("gprMax 2-D FDTD (baseline)", f"{1 / gpr:,.2f}", f"{gpr:.3f}")
+        rows.append(["gprMax 2-D FDTD (baseline)", f"{1 / gpr:,.2f}", f"{gpr:.3f}"])
         figures["speedup_vs_gprmax_2d"] = fast * gpr
-    console.print(table)
+    console.print(
+        figures_table(
+            "Forward engines, same scene (512 samples, one sphere + clutter)",
+            ["engine", "A-scans/s", "s per A-scan"],
+            rows,
+        )
+    )
     met = fast >= TARGET_TRACES_PER_S
     console.print(
         f"target >= {TARGET_TRACES_PER_S:,} A-scans/s: {'met' if met else 'not met'} "

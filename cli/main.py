@@ -537,11 +537,25 @@ def bench(
         ),
     ] = "all",
     quick: Annotated[bool, typer.Option("--quick", help="smaller sizes (for CI)")] = False,
+    report: Annotated[
+        Path | None,
+        typer.Option(
+            help="Markdown report to write (default for all: docs/results/bench.md); with it,"
+            " a failing benchmark does not stop the others"
+        ),
+    ] = None,
 ) -> None:
-    """Run benchmarks; each prints its figure beside a baseline measured in the same run."""
+    """Run benchmarks; each prints its figure beside a baseline measured in the same run.
+
+    With ``--report`` (the default for ``all``) the figures, times and outcomes also go to a
+    Markdown report, with the machine and the date.
+    """
     from bench.runner import run
 
-    run(console, which, quick=quick)
+    if report is None and which == "all":
+        report = Path.cwd() / "docs" / "results" / "bench.md"
+    records = run(console, which, quick=quick, report=report)
+    raise typer.Exit(1 if any(not r.ok for r in records) else 0)
 
 
 def _split(value: str) -> list[str]:
