@@ -528,6 +528,28 @@ def evaluate(
 
 
 @app.command()
+def reproduce(
+    quick: Annotated[
+        bool, typer.Option("--quick", help="the reduced protocol (minutes; the tests run it)")
+    ] = False,
+    out: Annotated[Path, typer.Option(help="folder of the report, JSON and plots")] = Path(
+        "docs/results"
+    ),
+    seed: Annotated[int, typer.Option(help="seed of the whole run")] = 0,
+    workers: Annotated[int, typer.Option(help="processes that simulate clouds")] = 2,
+) -> None:
+    """Our versions of the paper's Tables II-III and Figs. 5-6, beside its numbers."""
+    import dataclasses
+
+    from scancloud.reproduction.pipeline import reproduce as run_reproduction
+    from scancloud.reproduction.protocol import FULL, QUICK
+
+    protocol = dataclasses.replace(QUICK if quick else FULL, seed=seed, workers=workers)
+    command = "scancloud reproduce" + (" --quick" if quick else "") + f" --seed {seed}"
+    run_reproduction(protocol, out, command, log=lambda line: console.print(line, highlight=False))
+
+
+@app.command()
 def bench(
     which: Annotated[
         str,

@@ -502,8 +502,9 @@ MEDIUM_REF_FREQ_HZ = 500e6
 """Frequency at which soil-derived media are evaluated, Hz (the antenna's centre frequency)."""
 
 
-def _soil_medium(name: str, soil: PeplinskiSoil, surface: Surface) -> Medium:
-    """A medium whose host values are ``soil``'s effective pair and clutter its contrast."""
+def soil_medium(name: str, soil: PeplinskiSoil, surface: Surface) -> Medium:
+    """A medium whose host values are ``soil``'s effective pair at :data:`MEDIUM_REF_FREQ_HZ`
+    and whose clutter is its contrast there (how ``peplinski_soil`` is made)."""
     eps_r, sigma = soil.effective(MEDIUM_REF_FREQ_HZ)
     clutter = soil.clutter_contrast(MEDIUM_REF_FREQ_HZ)
     return Medium(name, eps_r, sigma, clutter, surface=surface, soil=soil)
@@ -529,7 +530,7 @@ DEFAULT_MEDIA: dict[str, Medium] = {
                 Layer("granular_base", thickness_m=0.25, eps_r=7.5, sigma_s_per_m=0.005),
             ),
         ),
-        _soil_medium("peplinski_soil", HETEROGENEOUS_SOIL, Surface.ROUGH),
+        soil_medium("peplinski_soil", HETEROGENEOUS_SOIL, Surface.ROUGH),
     )
 }
 """The media of the paper's evaluation (Sec. V), keyed by name.

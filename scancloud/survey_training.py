@@ -10,6 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from scancloud.analysis import AnalysisConfig, ClassifierLike
 from scancloud.ddpg import DDPGConfig, History, train
 from scancloud.env import EnvConfig, SurveyEnv
 from scancloud.survey_policies import FrontierPolicy
@@ -43,6 +44,8 @@ def train_survey_policy(
     env_config: EnvConfig | None = None,
     progress: Callable[[History], None] | None = None,
     best_path: str | Path | None = None,
+    classifier: ClassifierLike | None = None,
+    analysis: AnalysisConfig | None = None,
     **overrides: object,
 ) -> History:
     """Train DDPG on :class:`~scancloud.env.SurveyEnv` (training scene seeds only).
@@ -59,6 +62,9 @@ def train_survey_policy(
         Called with the history after each evaluation.
     best_path : str or pathlib.Path, optional
         Where to keep the actor of the best evaluation (:func:`scancloud.ddpg.train`).
+    classifier, analysis : ClassifierLike, AnalysisConfig, optional
+        What the periodic analysis classifies with (:class:`~scancloud.env.SurveyEnv`; the
+        shipped classifier when None).
     **overrides
         Fields of :data:`POLICY_CONFIG` to change.
 
@@ -71,7 +77,8 @@ def train_survey_policy(
     env_config = env_config or EnvConfig()
     if env_config.split != "train":
         raise ValueError("DDPG trains on the training scenes only (split='train')")
-    env, eval_env = SurveyEnv(env_config), SurveyEnv(env_config)
+    make_env = partial(SurveyEnv, env_config, classifier, analysis)
+    env, eval_env = make_env(), make_env()
     return train(
         cfg,
         env,
@@ -80,7 +87,7 @@ def train_survey_policy(
         progress=progress,
         best_path=best_path,
         demonstrator=frontier_demonstrator,
-        env_factory=partial(SurveyEnv, env_config),
+        env_factory=make_env,
     )
 
 
