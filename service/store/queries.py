@@ -171,35 +171,35 @@ def read_samples(raw_dir: Path, locations: pa.Table) -> np.ndarray:
 
 
 def survey_stats(cur: duckdb.DuckDBPyConnection, survey_id: str) -> SurveyStats:
+    """A survey's statistics from its running totals (``survey_totals``, migration 0004)."""
     get_survey(cur, survey_id)
-    p = fetch_one(
+    row = fetch_one(
         cur,
-        "SELECT count(*), min(x_m), max(x_m), min(y_m), max(y_m), min(depth_m), max(depth_m), "
-        "max(amplitude), avg(amplitude), max(id) FROM points WHERE survey_id = ?",
+        "SELECT points, x_min_m, x_max_m, y_min_m, y_max_m, depth_min_m, depth_max_m, "
+        "amplitude_max, amplitude_sum, last_point_id, traces, first_t_s, last_t_s, segments "
+        "FROM survey_totals WHERE survey_id = ?",
         [survey_id],
     )
-    a = fetch_one(
-        cur,
-        "SELECT count(*), min(t_s), max(t_s), count(DISTINCT cart) FROM ascans WHERE survey_id = ?",
-        [survey_id],
-    )
-    segs = fetch_value(cur, "SELECT count(*) FROM segments WHERE survey_id = ?", [survey_id])
+    if row is None:  # nothing committed yet
+        row = (0, None, None, None, None, None, None, None, 0.0, None, 0, None, None, 0)
+    n_points, x0, x1, y0, y1, d0, d1, amp_max, amp_sum, last_id, traces, t0, t1, segs = row
+    carts = fetch_value(cur, "SELECT count(*) FROM carts WHERE survey_id = ?", [survey_id])
 
     def rng(lo: float | None, hi: float | None) -> tuple[float, float] | None:
         return None if lo is None else (float(lo), float(hi))
 
     return SurveyStats(
         survey=survey_id,
-        carts=int(a[3]),
-        traces=int(a[0]),
-        points=int(p[0]),
+        carts=int(carts),
+        traces=int(traces),
+        points=int(n_points),
         segments=int(segs),
-        x_range_m=rng(p[1], p[2]),
-        y_range_m=rng(p[3], p[4]),
-        depth_range_m=rng(p[5], p[6]),
-        amplitude_max=p[7],
-        amplitude_mean=p[8],
-        first_t_s=a[1],
-        last_t_s=a[2],
-        last_point_id=p[9],
+        x_range_m=rng(x0, x1),
+        y_range_m=rng(y0, y1),
+        depth_range_m=rng(d0, d1),
+        amplitude_max=amp_max,
+        amplitude_mean=amp_sum / n_points if n_points else None,
+        first_t_s=t0,
+        last_t_s=t1,
+        last_point_id=last_id,
     )

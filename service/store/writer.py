@@ -92,22 +92,73 @@ def commit_rows(
                 [survey, cart, reference],
             )
         if seg_table is not None:
-            _insert(cur, "segments", seg_table)
+            _insert(cur, "segments", seg_table, _SEGMENT_TOTALS)
         for table in batch.ascans:
-            _insert(cur, "ascans", table)
+            _insert(cur, "ascans", table, _ASCAN_TOTALS)
         for table in batch.points:
-            _insert(cur, "points", table)
+            _insert(cur, "points", table, _POINT_TOTALS)
         cur.execute("COMMIT")
     except BaseException:
         cur.execute("ROLLBACK")
         raise
 
 
-def _insert(cur: duckdb.DuckDBPyConnection, name: str, table: pa.Table) -> None:
+# The running totals of migration 0004, brought up to date in the transaction that inserts
+# the rows they count (``_batch`` is the inserted table). Columns other than a statement's own
+# are left as they were; a survey's first batch makes its row.
+_TOTALS_UPSERT = (
+    "INSERT INTO survey_totals (survey_id, {cols}) SELECT survey_id, {aggs} FROM _batch "
+    "GROUP BY survey_id ON CONFLICT (survey_id) DO UPDATE SET {sets}"
+)
+
+
+def _totals_sql(columns: dict[str, tuple[str, str]]) -> str:
+    """The upsert for ``{total column: (aggregate of the batch, how it combines)}``."""
+    return _TOTALS_UPSERT.format(
+        cols=", ".join(columns),
+        aggs=", ".join(agg for agg, _ in columns.values()),
+        sets=", ".join(
+            f"{c} = {how.format(old=f'survey_totals.{c}', new=f'excluded.{c}')}"
+            for c, (_, how) in columns.items()
+        ),
+    )
+
+
+_SUM, _MIN, _MAX = "{old} + {new}", "least({old}, {new})", "greatest({old}, {new})"
+_POINT_TOTALS = _totals_sql(
+    {
+        "points": ("count(*)", _SUM),
+        "x_min_m": ("min(x_m)", _MIN),
+        "x_max_m": ("max(x_m)", _MAX),
+        "y_min_m": ("min(y_m)", _MIN),
+        "y_max_m": ("max(y_m)", _MAX),
+        "depth_min_m": ("min(depth_m)", _MIN),
+        "depth_max_m": ("max(depth_m)", _MAX),
+        "amplitude_max": ("max(amplitude)", _MAX),
+        "amplitude_sum": ("sum(amplitude)", _SUM),
+        "last_point_id": ("max(id)", _MAX),
+    }
+)
+_ASCAN_TOTALS = _totals_sql(
+    {
+        "traces": ("count(*)", _SUM),
+        "first_t_s": ("min(t_s)", _MIN),
+        "last_t_s": ("max(t_s)", _MAX),
+    }
+)
+_SEGMENT_TOTALS = _totals_sql({"segments": ("count(*)", _SUM)})
+
+
+def _insert(
+    cur: duckdb.DuckDBPyConnection, name: str, table: pa.Table, totals: str | None = None
+) -> None:
+    """Insert ``table`` into ``name``; then, with ``totals``, update the survey totals."""
     cur.register("_batch", table)
     try:
         cols = ", ".join(table.column_names)
         cur.execute(f"INSERT INTO {name} ({cols}) SELECT {cols} FROM _batch")
+        if totals is not None and table.num_rows:
+            cur.execute(totals)
     finally:
         cur.unregister("_batch")
 

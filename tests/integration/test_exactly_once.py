@@ -117,6 +117,9 @@ def test_every_ascan_once_through_repeated_sigkills(service: LocalService, tmp_p
             f"WHERE survey_id = '{SURVEY}'"
         ).rows[0]
         assert (n, distinct, lo, hi) == (len(sent), len(sent), 0, len(sent) - 1)  # 0 lost, 0 twice
+        stats = api.stats(SURVEY)  # the running totals, committed with the rows
+        n_points = api.query(f"SELECT count(*) FROM points WHERE survey_id = '{SURVEY}'").rows[0]
+        assert (stats.traces, stats.points) == (len(sent), n_points[0])
 
     # the worker, killed mid-survey, finishes from its cursor: nothing lost, nothing twice
     with ScanCloudClient(svc.url) as api:

@@ -136,6 +136,20 @@ def test_stats_count_what_was_stored(api: ScanCloudClient) -> None:
     assert st.traces == 120 and st.carts == 2 and st.segments >= 2
     assert st.points == len(api.points("s1", limit=100_000).items)
     assert st.x_range_m[0] >= 0 and st.x_range_m[1] <= 2.0
+    # the running totals equal the aggregates of the stored rows, field by field
+    p = api.query(
+        "SELECT count(*), min(x_m), max(x_m), min(y_m), max(y_m), min(depth_m), max(depth_m), "
+        "max(amplitude), avg(amplitude), max(id) FROM points WHERE survey_id = 's1'"
+    ).rows[0]
+    a = api.query("SELECT count(*), min(t_s), max(t_s) FROM ascans WHERE survey_id = 's1'").rows[0]
+    n_seg = api.query("SELECT count(*) FROM segments WHERE survey_id = 's1'").rows[0][0]
+    assert (st.points, st.traces, st.segments, st.last_point_id) == (p[0], a[0], n_seg, p[9])
+    assert st.x_range_m == pytest.approx((p[1], p[2])) and st.y_range_m == pytest.approx(
+        (p[3], p[4])
+    )
+    assert st.depth_range_m == pytest.approx((p[5], p[6]))
+    assert st.amplitude_max == pytest.approx(p[7]) and st.amplitude_mean == pytest.approx(p[8])
+    assert (st.first_t_s, st.last_t_s) == pytest.approx((a[1], a[2]))
 
 
 def test_sql_reads_and_refuses(api: ScanCloudClient) -> None:

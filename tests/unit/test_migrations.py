@@ -17,7 +17,16 @@ from migrations.runner import (
     migrate,
 )
 
-TABLES = {"surveys", "carts", "segments", "ascans", "points", "analyses", "rewards"}
+TABLES = {
+    "surveys",
+    "carts",
+    "segments",
+    "ascans",
+    "points",
+    "analyses",
+    "rewards",
+    "survey_totals",
+}
 VIEWS = {"v_points", "v_ascans", "v_surveys", "v_analyses", "v_rewards"}
 
 
@@ -251,3 +260,54 @@ def test_version_two_store_upgrades_with_point_polarity_zero(
             )
     with duckdb.connect(str(db_path)) as con:  # and so it is on disk
         assert con.execute("SELECT count(*) FROM v_points WHERE polarity = 0").fetchone() == (3,)
+
+
+def test_version_three_store_upgrades_with_its_survey_totals_backfilled(
+    db_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    shipped = available_migrations()
+    monkeypatch.setattr(runner, "available_migrations", lambda: shipped[:3])
+    with duckdb.connect(str(db_path)) as con:
+        assert migrate(con) == [1, 2, 3]
+        for sid in ("s1", "s2"):
+            con.execute(
+                "INSERT INTO surveys (id, name, velocity_m_per_ns, x_min_m, x_max_m, y_min_m, "
+                "y_max_m, max_depth_m) VALUES (?, 'n', 0.1, 0, 1, 0, 1, 1)",
+                [sid],
+            )
+        con.execute("INSERT INTO ascans VALUES ('s1', 'c1', 7, 1.5, 0.2, 0.3, 0, 1, 1, 0, 2, 0.4)")
+        con.execute("INSERT INTO ascans VALUES ('s1', 'c1', 8, 2.5, 0.3, 0.3, 0, 1, 1, 0, 2, 0.4)")
+        con.execute(
+            "INSERT INTO points (id, survey_id, cart, seq, rank, x_m, y_m, twt_ns, depth_m, "
+            "amplitude, zkey) VALUES (1, 's1', 'c1', 7, 0, 0.2, 0.3, 8, 0.4, 0.4, 11), "
+            "(2, 's1', 'c1', 8, 0, 0.3, 0.1, 9, 0.45, 0.1, 12)"
+        )
+    monkeypatch.undo()
+    with duckdb.connect(str(db_path)) as con:
+        assert migrate(con) == [m.version for m in shipped[3:]]
+        rows = con.execute(
+            "SELECT survey_id, points, x_min_m, x_max_m, y_min_m, y_max_m, depth_min_m, "
+            "depth_max_m, amplitude_max, amplitude_sum, last_point_id, traces, first_t_s, "
+            "last_t_s, segments FROM survey_totals ORDER BY survey_id"
+        ).fetchall()
+        s1, s2 = rows
+        assert s1[:6] == ("s1", 2, 0.2, 0.3, 0.1, 0.3)
+        assert s1[6:10] == pytest.approx((0.4, 0.45, 0.4, 0.5))  # points hold float32
+        assert s1[10:] == (2, 2, 1.5, 2.5, 0)
+        assert s2 == (
+            "s2",
+            0,
+            None,
+            None,
+            None,
+            None,
+            None,
+            None,
+            None,
+            0.0,
+            None,
+            0,
+            None,
+            None,
+            0,
+        )
