@@ -102,7 +102,9 @@ SAMPLE_S = 1.0
 PROGRESS_S = 10.0
 DRAIN_POLL_S = 0.1
 DRAIN_QUIET_S = 20.0  # the drain gives up on A-scans that never come after this long
-DISK_FRACTION = 0.7
+# The stream is refused when projected over this share of the free disk; the projection
+# assumes the target rate throughout (600 s runs wrote 38 GB of the 52-57 GB projected).
+DISK_FRACTION = 0.85
 # DuckDB keeps the blocks that queries read (its BASE_TABLE memory) until its memory_limit:
 # with the service's default 4 GB that cache grows with the store for the whole 10 minutes
 # (measured: 680 -> 1,144 MB between the thirds, while the RSS outside DuckDB grew 3.4 %),
