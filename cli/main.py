@@ -537,12 +537,24 @@ def reproduce(
     ),
     seed: Annotated[int, typer.Option(help="seed of the whole run")] = 0,
     workers: Annotated[int, typer.Option(help="processes that simulate clouds")] = 2,
+    report_only: Annotated[
+        bool, typer.Option("--report-only", help="rewrite the report and plots from its JSON")
+    ] = False,
 ) -> None:
     """Our versions of the paper's Tables II-III and Figs. 5-6, beside its numbers."""
     import dataclasses
 
     from scancloud.reproduction.pipeline import reproduce as run_reproduction
+    from scancloud.reproduction.pipeline import rewrite_report
     from scancloud.reproduction.protocol import FULL, QUICK
+
+    if report_only:
+        try:
+            console.print(f"report -> {rewrite_report(out)}")
+        except FileNotFoundError as exc:
+            console.print(f"[red]{exc}[/red]")
+            raise typer.Exit(1) from None
+        return
 
     protocol = dataclasses.replace(QUICK if quick else FULL, seed=seed, workers=workers)
     command = "scancloud reproduce" + (" --quick" if quick else "") + f" --seed {seed}"

@@ -45,6 +45,20 @@ def _machine() -> str:
     return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}"
 
 
+def rewrite_report(out: Path) -> Path:
+    """Write ``reproduction.md`` and the plots again from ``out/reproduction.json``.
+
+    For a report whose wording or plots changed since its run; the numbers are the run's.
+    """
+    path = out / RESULTS_NAME
+    if not path.is_file():
+        raise FileNotFoundError(f"no {RESULTS_NAME} in {out}: run `scancloud reproduce` first")
+    results = json.loads(path.read_text())
+    write_plots(results, out)
+    (out / REPORT_NAME).write_text(results_markdown(results))
+    return out / REPORT_NAME
+
+
 def reproduce(
     protocol: Protocol,
     out: Path,

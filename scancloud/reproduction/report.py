@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -18,20 +19,24 @@ COMMENT_TABLE_II = (
 )
 COMMENT_TABLE_III = (
     "Steps count DDPG learning steps after the demonstrations and pre-training, which every "
-    "run shares, so they are not the paper's steps from scratch; and each grid side's "
-    "classifier is trained on the protocol's small data set, not the shipped one."
+    "run shares, so they are not the paper's steps from scratch; each grid side's classifier "
+    "is trained on the protocol's small data set, not the shipped one; and each evaluation "
+    "is the mean of few episodes, so a curve's noise can hide a trend the rule would see."
 )
 COMMENT_FIG5 = (
     "In the Peplinski model the soil's conductivity scales with its pore space "
-    "(rho_s - rho_b), so at a fixed water fraction a denser soil attenuates less, not more; "
-    "the paper's explanation (denser and wetter soil, higher permittivity, more attenuation) "
-    "holds for water, not for bulk density. The attenuation column says which way each "
-    "point went."
+    "(rho_s - rho_b), so at a fixed water fraction a denser soil attenuates less, not more, "
+    "whatever its permittivity; the attenuation column says which way each point went."
 )
 COMMENT_FIG6 = (
     "Accuracy against m from classifiers trained on the protocol's data set; the shipped "
     "classifier's sweep on 11,200 clouds is in docs/results/classifier.md."
 )
+
+
+def _mean(values: list[float]) -> float:
+    known = [v for v in values if v is not None and not math.isnan(v)]
+    return sum(known) / len(known) if known else math.nan
 
 
 def _pct(v: float | None) -> str:
@@ -59,8 +64,23 @@ def table_ii_markdown(r: dict[str, Any]) -> list[str]:
         theirs = paper.TABLE_II.get(name)
         ref = [f"{theirs[paper.MEDIA.index(m)]:.1f}" if theirs else "-" for m in media]
         lines.append(_row([name, *ours, *ref]))
-    lines += ["", f"Held-out scenes per medium: {r['scenes_per_medium']}. {COMMENT_TABLE_II}", ""]
+    lines += ["", table_ii_summary(r["accuracy"]), ""]
+    lines += [f"Held-out scenes per medium: {r['scenes_per_medium']}. {COMMENT_TABLE_II}", ""]
     return lines
+
+
+def table_ii_summary(accuracy: dict[str, dict[str, float]]) -> str:
+    """What Table II shows against the paper's ranking of the reward choices."""
+    means = {k: _mean(list(v.values())) for k, v in accuracy.items()}
+    ours = sorted((k for k in paper.TABLE_II if k in means), key=lambda k: -means[k])
+    theirs = sorted(paper.TABLE_II, key=lambda k: -_mean(list(paper.TABLE_II[k])))
+    text = "Mean over the media: " + ", ".join(f"{k} {_pct(means[k])} %" for k in means) + ". "
+    text += f"The paper ranks {' > '.join(theirs)}; ours {' > '.join(ours)}"
+    text += " (the same)." if ours == theirs else " (not the same)."
+    lawn = means.get("lawnmower")
+    if lawn is not None and all(means[k] < lawn for k in ours):
+        text += f" Every learned cart is below the lawnmower on the same scenes ({_pct(lawn)} %)."
+    return text
 
 
 def table_iii_markdown(runs: list[dict[str, Any]], rule: str) -> list[str]:
@@ -77,8 +97,24 @@ def table_iii_markdown(runs: list[dict[str, Any]], rule: str) -> list[str]:
         theirs = paper.TABLE_III.get(m)
         ref = [f"{theirs[paper.MEDIA.index(md)]:,.0f}" if theirs else "-" for md in media]
         lines.append(_row([f"{m} x {m} x {m}", *ours, *ref]))
-    lines += ["", f"Convergence rule: {rule} {COMMENT_TABLE_III}", ""]
+    lines += ["", table_iii_summary(runs, media), ""]
+    lines += [f"Convergence rule: {rule} {COMMENT_TABLE_III}", ""]
     return lines
+
+
+def table_iii_summary(runs: list[dict[str, Any]], media: list[str]) -> str:
+    """How many curves settled within the run, and which grid settled first per medium."""
+    settled = sum(run["settled"][md] for run in runs for md in media)
+    text = f"{settled} of {len(runs) * len(media)} curves settled before the end of the run."
+    firsts = []
+    for md in media:
+        done = [run for run in runs if run["settled"][md]]
+        if done:
+            best = min(done, key=lambda run: run["settling"][md])
+            firsts.append(f"{paper.MEDIUM_TITLES[md]} m = {best['m']}")
+    if firsts:
+        text += " Earliest settled grid: " + ", ".join(firsts) + " (paper: m = 8 everywhere)."
+    return text
 
 
 def fig5_markdown(points: list[dict[str, Any]]) -> list[str]:
@@ -115,13 +151,42 @@ def fig5_markdown(points: list[dict[str, Any]]) -> list[str]:
                 ]
             )
         )
+    lines += ["", fig5_summary(points), ""]
     lines += [
-        "",
         "Detected: the classifier named an object; echoes: the object made at least 8 "
-        f"picked points. The paper gives no numbers, only falling curves. {COMMENT_FIG5}",
+        f"picked points. The paper gives no numbers, only curves falling with both. {COMMENT_FIG5}",
         "",
     ]
     return lines
+
+
+def fig5_summary(points: list[dict[str, Any]]) -> str:
+    """Which way detection went along each sweep, against the paper's falling curves."""
+    parts = []
+    for param, what, unit in (
+        ("bulk_density", "bulk density", " g/cm^3"),
+        ("water", "volumetric water", ""),
+    ):
+        pts = sorted((p for p in points if p["parameter"] == param), key=lambda p: p["value"])
+        if len(pts) < 2:
+            continue
+        a, b = pts[0], pts[-1]
+        way = (
+            "fell"
+            if b["detected"] < a["detected"]
+            else "rose"
+            if b["detected"] > a["detected"]
+            else "stayed"
+        )
+        low = min(pts, key=lambda p: p["detected"])
+        parts.append(
+            f"as {what} rose from {a['value']:g} to {b['value']:g}{unit}, detection {way} "
+            f"({_pct(a['detected'])} % -> {_pct(b['detected'])} %, lowest {_pct(low['detected'])} "
+            f"% at {low['value']:g}; attenuation {a['attenuation_db_per_m']:.1f} -> "
+            f"{b['attenuation_db_per_m']:.1f} dB/m)"
+        )
+    text = "; ".join(parts) + "."
+    return text[0].upper() + text[1:] if parts else ""
 
 
 def fig6_markdown(r: dict[str, Any]) -> list[str]:
@@ -134,9 +199,19 @@ def fig6_markdown(r: dict[str, Any]) -> list[str]:
     for m in ms:
         by = r["accuracy_by_medium"][m]
         lines.append(_row([m, _pct(r["accuracy"][m]), *[_pct(by.get(md)) for md in media]]))
+    best = max(ms, key=lambda m: r["accuracy"][m])
+    rising = all(r["accuracy"][a] <= r["accuracy"][b] for a, b in itertools.pairwise(ms))
     lines += [
         "",
-        f"Data set: {r['n_samples']} clouds, {r['n_test']} held out. The paper shows accuracy "
+        f"Accuracy peaks at m = {best} ({_pct(r['accuracy'][best])} %) and "
+        + (
+            "rises with m throughout, as in the paper."
+            if rising
+            else "does not rise with m throughout, unlike the paper's Fig. 6."
+        ),
+        "",
+        f"Data set: {r['n_samples']} clouds, {r['n_test']} held out (partial coverage included; "
+        f"the accuracy is over the held-out clouds of full coverage). The paper shows accuracy "
         f"rising with m, without numbers. {COMMENT_FIG6}",
         "",
     ]

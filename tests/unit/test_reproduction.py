@@ -135,3 +135,7 @@ def test_the_report_puts_each_table_beside_the_papers_numbers() -> None:
     for png in ("fig5_detection.png", "fig6_grid_size.png", "table3_curves.png"):
         assert png in text
     assert "Convergence rule: the rule." in text
+    # each table says in words what it shows against the paper
+    assert "ours amplitude > classification > roi > combined (not the same)" in text
+    assert "6 of 8 curves settled" in text and "Earliest settled grid: dry sand m = 3" in text
+    assert "Accuracy peaks at m = 8 (75.0 %) and rises with m throughout" in text
