@@ -106,11 +106,11 @@ DRAIN_QUIET_S = 20.0  # the drain gives up on A-scans that never come after this
 # assumes the target rate throughout (600 s runs wrote 38 GB of the 52-57 GB projected).
 DISK_FRACTION = 0.85
 # DuckDB keeps the blocks that queries read (its BASE_TABLE memory) until its memory_limit:
-# with the service's default 4 GB that cache grows with the store for the whole 10 minutes
+# with the service's default 4 GB that cache grew with the store for the whole 10 minutes
 # (measured: 680 -> 1,144 MB between the thirds, while the RSS outside DuckDB grew 3.4 %),
-# and with 1 GB it filled only at 460 s. The soak sets a limit the cache fills during the
-# warm-up, so that what grows after it is not a bounded cache.
-DUCKDB_MEMORY_LIMIT = "512MB"
+# when the stats query still scanned every point. The soak bounds it at 1 GB (512 MB was too
+# little for a distinct count over the 20 M A-scans: out of memory).
+DUCKDB_MEMORY_LIMIT = "1GB"
 DUCKDB_TAGS_SQL = (
     "SELECT tag, memory_usage_bytes FROM duckdb_memory() WHERE memory_usage_bytes > 0 "
     "ORDER BY memory_usage_bytes DESC"
@@ -527,17 +527,33 @@ def _drain(service: Service, api: Any, expected: float) -> tuple[float, bool]:
         time.sleep(DRAIN_POLL_S)
 
 
+COUNT_CHUNK_SEQ = 2_000_000
+"""Seq span of one counting query: a distinct count over 20 M rows at once needs more memory
+than the soak's DuckDB limit leaves (measured: an out-of-memory error at 512 MB)."""
+
+
 def _count_stream(api: Any, survey: str, first_seq: int) -> dict[str, int]:
-    """Rows of the stream in ``ascans``: count, distinct seq, seq range (-1 when none)."""
-    row = api.query(
-        f"SELECT count(*), count(DISTINCT seq), min(seq), max(seq) FROM ascans "
-        f"WHERE survey_id = '{survey}' AND cart = '{CART}' AND seq >= {first_seq}"
-    ).rows[0]  # the ids are ours and pattern-safe
+    """Rows of the stream in ``ascans``: count, distinct seq, seq range (-1 when none).
+
+    Counted in seq ranges of :data:`COUNT_CHUNK_SEQ`, which add up to the whole stream.
+    """
+    where = f"survey_id = '{survey}' AND cart = '{CART}'"  # the ids are ours and pattern-safe
+    lo, hi = api.query(
+        f"SELECT min(seq), max(seq) FROM ascans WHERE {where} AND seq >= {first_seq}"
+    ).rows[0]
+    count = distinct = 0
+    if lo is not None:
+        for start in range(int(lo), int(hi) + 1, COUNT_CHUNK_SEQ):
+            n, d = api.query(
+                f"SELECT count(*), count(DISTINCT seq) FROM ascans WHERE {where} "
+                f"AND seq >= {start} AND seq < {start + COUNT_CHUNK_SEQ}"
+            ).rows[0]
+            count, distinct = count + int(n), distinct + int(d)
     return {
-        "count": int(row[0]),
-        "distinct_seq": int(row[1]),
-        "min_seq": -1 if row[2] is None else int(row[2]),
-        "max_seq": -1 if row[3] is None else int(row[3]),
+        "count": count,
+        "distinct_seq": distinct,
+        "min_seq": -1 if lo is None else int(lo),
+        "max_seq": -1 if hi is None else int(hi),
     }
 
 
