@@ -27,6 +27,7 @@ from rich.table import Table
 from bench.report import record_table
 from clients.local_service import LocalService, ServiceExitedError
 from clients.rest import ApiError
+from scancloud.machine import cpu_model, usable_cores
 
 READY_TIMEOUT_S = 60.0
 LOG_TAIL_LINES = 30
@@ -38,18 +39,7 @@ class BenchError(RuntimeError):
 
 def machine_info() -> dict[str, Any]:
     """What the figures were measured on: cores, CPU model, date, versions."""
-    model = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        nproc = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        nproc = os.cpu_count() or 1
+    model, nproc = cpu_model(), usable_cores()
     return {
         "nproc": nproc,
         "cpu": model,

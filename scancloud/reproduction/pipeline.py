@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from scancloud.env import EnvConfig, default_classifier
+from scancloud.machine import cpu_model, usable_cores
 from scancloud.reproduction import paper
 from scancloud.reproduction.convergence import BAND_SHARE, SMOOTH_EVALS, convergence_run
 from scancloud.reproduction.detection import detection_curves
@@ -32,17 +33,7 @@ CONVERGENCE_RULE = (
 
 
 def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import os
-
-    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}"
+    return f"{usable_cores()} cores ({cpu_model()}), Python {platform.python_version()}"
 
 
 def rewrite_report(out: Path) -> Path:
