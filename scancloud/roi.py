@@ -739,7 +739,9 @@ def alpha_shape_volume(points_m: np.ndarray, alpha_m: float) -> float:
         tri = Delaunay(pts)
     except (QhullError, ValueError):
         return 0.0
-    t = pts[tri.simplices]  # (m, 4, 3)
+    # on (nearly) flat input Qhull can leave simplices on its point at infinity (index n)
+    simplices = tri.simplices[(tri.simplices < pts.shape[0]).all(axis=1)]
+    t = pts[simplices]  # (m, 4, 3)
     a = t[:, 0]
     u, v, w = t[:, 1] - a, t[:, 2] - a, t[:, 3] - a
     vxw, wxu, uxv = np.cross(v, w), np.cross(w, u), np.cross(u, v)
