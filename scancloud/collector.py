@@ -65,16 +65,31 @@ class ActorSpec:
         Bounds of the Box action space, flattened.
     hidden : tuple of int
         Hidden-layer widths.
+    base_policy : str
+        A residual actor's base (:attr:`scancloud.ddpg.DDPGConfig.base_policy`; "" for none).
+    base_args : tuple of (str, value) pairs
+        Its factory's keyword arguments.
+    residual_scale : float or tuple of float
+        Its largest correction, in half-ranges (one, or one per action dimension).
     """
 
     obs_dim: int
     action_low: tuple[float, ...]
     action_high: tuple[float, ...]
     hidden: tuple[int, ...]
+    base_policy: str = ""
+    base_args: tuple[tuple[str, Any], ...] = ()
+    residual_scale: float | tuple[float, ...] = 1.0
 
     @classmethod
     def from_spaces(
-        cls, observation_space: gym.Space, action_space: gym.Space, hidden: tuple[int, ...]
+        cls,
+        observation_space: gym.Space,
+        action_space: gym.Space,
+        hidden: tuple[int, ...],
+        base_policy: str = "",
+        base_args: Mapping[str, Any] | None = None,
+        residual_scale: float | tuple[float, ...] = 1.0,
     ) -> Self:
         """The spec of an actor for these (Box) spaces, as :class:`scancloud.ddpg.DDPGAgent`
         builds it."""
@@ -89,15 +104,18 @@ class ActorSpec:
             tuple(float(v) for v in low),
             tuple(float(v) for v in high),
             tuple(int(h) for h in hidden),
+            base_policy,
+            tuple(sorted((base_args or {}).items())),
+            residual_scale,
         )
 
     def build(self) -> Actor:
         """A new actor of this spec (randomly initialised, on CPU)."""
-        from scancloud.ddpg import Actor  # here: scancloud.ddpg may import this module
+        from scancloud.ddpg import Actor, build_base  # here: scancloud.ddpg imports this module
 
-        return Actor(
-            self.obs_dim, np.array(self.action_low), np.array(self.action_high), self.hidden
-        )
+        base = build_base(self.base_policy, dict(self.base_args))
+        low, high = np.array(self.action_low), np.array(self.action_high)
+        return Actor(self.obs_dim, low, high, self.hidden, base, self.residual_scale)
 
 
 class Chunk(NamedTuple):

@@ -7,6 +7,10 @@ loop on any Gymnasium environment with Box observation and Box action spaces and
 :class:`History`; every random draw comes from the ``numpy.random.Generator`` it is given, so a
 seeded run on CPU reproduces exactly.
 
+With ``DDPGConfig.base_policy`` the actor is residual [5]_: its action is a fixed policy's
+(a torch module of the observation) plus the network's output, clipped to the bounds; the
+network starts near zero, so learning starts from the base policy and refines it.
+
 Given a demonstrator (any ``obs -> action`` callable), :func:`train` learns from
 demonstrations as Nair et al. [2]_ do: the demonstrator's transitions fill a buffer of their own
 that is never overwritten, the critic learns from both buffers, and the actor's loss adds a
@@ -28,15 +32,18 @@ References
        reinforcement learning on robotics problems with sparse rewards", arXiv:1707.08817, 2017.
 .. [4] S. Ross, G. Gordon and D. Bagnell, "A reduction of imitation learning and structured
        prediction to no-regret online learning", AISTATS 2011.
+.. [5] T. Silver, K. Allen, J. Tenenbaum and L. Kaelbling, "Residual policy learning",
+       arXiv:1812.06298, 2018.
 """
 
 from __future__ import annotations
 
 import copy
+import importlib
 import itertools
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple, Protocol, Self, TypeVar
@@ -108,6 +115,22 @@ class DDPGConfig:
     relabel: bool = False
     """Also ask the demonstrator what it would do in each observation the learner visits,
     and clone those labels (DAgger [4]_) instead of the demonstrations' own actions."""
+    base_policy: str = ""
+    """Residual learning [5]_: ``"module:factory"`` of a torch module without trainable
+    parameters, ``factory(**base_args)``, whose action the actor's output is added to (clipped
+    to the bounds); ``""``: a plain actor. Only modules of the ``scancloud`` package are
+    imported, so a checkpoint cannot name arbitrary code."""
+    base_args: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments of the base policy's factory (plain numbers and strings)."""
+    residual_scale: float | tuple[float, ...] = 1.0
+    """A residual actor's largest correction, in half-ranges of the action (1: any action);
+    one per action dimension when a tuple (0 leaves that dimension to the base)."""
+
+    def __post_init__(self) -> None:
+        # sequences arrive as lists from JSON and checkpoints: hold them as tuples
+        object.__setattr__(self, "hidden", tuple(self.hidden))
+        if not isinstance(self.residual_scale, int | float):
+            object.__setattr__(self, "residual_scale", tuple(map(float, self.residual_scale)))
 
 
 class Transitions(NamedTuple):
@@ -235,10 +258,23 @@ class Actor(nn.Module):
         float (action_dim,), finite bounds of the Box action space.
     hidden : tuple of int
         Hidden-layer widths.
+    base : torch.nn.Module, optional
+        A residual actor's base policy (``obs -> action``, no trainable parameters): the
+        action is ``clip(base(obs) + residual_scale * half_range * tanh(net(obs)))`` (its
+        gradient the unclipped sum's, a straight-through clip). None:
+        the plain actor, ``bias + half_range * tanh(net(obs))``.
+    residual_scale : float or sequence of float
+        A residual actor's largest correction, in half-ranges (one, or one per dimension).
     """
 
     def __init__(
-        self, obs_dim: int, action_low: np.ndarray, action_high: np.ndarray, hidden: tuple[int, ...]
+        self,
+        obs_dim: int,
+        action_low: np.ndarray,
+        action_high: np.ndarray,
+        hidden: tuple[int, ...],
+        base: nn.Module | None = None,
+        residual_scale: float | Sequence[float] = 1.0,
     ) -> None:
         super().__init__()
         low = torch.as_tensor(np.ravel(action_low), dtype=torch.float32)
@@ -246,10 +282,71 @@ class Actor(nn.Module):
         self.net = _mlp([obs_dim, *hidden, low.numel()])
         self.register_buffer("action_scale", (high - low) / 2)
         self.register_buffer("action_bias", (high + low) / 2)
+        if base is not None and any(p.requires_grad for p in base.parameters()):
+            raise ValueError("a residual actor's base policy has no trainable parameters")
+        self.base = base
+        scale = torch.as_tensor(residual_scale, dtype=torch.float32).reshape(-1)
+        if scale.numel() not in (1, low.numel()) or torch.any(scale < 0):
+            raise ValueError(
+                f"residual_scale must be one value >= 0 or one per action dimension "
+                f"({low.numel()}), got {residual_scale}"
+            )
+        scale = scale.expand(low.shape).clone()
+        self.register_buffer("residual_scale", scale, persistent=False)  # from the config
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Actions, float32 (n, action_dim), within the bounds, for ``obs`` (n, obs_dim)."""
-        return torch.tanh(self.net(obs)) * self.action_scale + self.action_bias
+        out = torch.tanh(self.net(obs)) * self.action_scale
+        if self.base is None:
+            return out + self.action_bias
+        low = self.action_bias - self.action_scale
+        high = self.action_bias + self.action_scale
+        action = self.base(obs) + self.residual_scale * out
+        # clipped to the bounds, with the gradient of the unclipped sum: a hard clip's zero
+        # gradient would leave a correction that once overshot a bound there for good
+        return action + (torch.clamp(action, low, high) - action).detach()
+
+
+class ConstantPolicy(nn.Module):
+    """A base policy of one fixed action whatever the observation (a nominal set point)."""
+
+    def __init__(self, action: list[float]) -> None:
+        super().__init__()
+        self.register_buffer("action", torch.as_tensor(action, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """The action, repeated for each of ``obs``'s rows."""
+        return self.action.expand(obs.shape[0], -1)
+
+
+def constant_policy(action: list[float]) -> ConstantPolicy:
+    """The factory of :class:`ConstantPolicy` (``base_policy="scancloud.ddpg:constant_policy"``)."""
+    return ConstantPolicy(action)
+
+
+def build_base(spec: str, args: Mapping[str, Any]) -> nn.Module | None:
+    """The base policy ``"module:factory"`` names (:attr:`DDPGConfig.base_policy`), or None.
+
+    Raises
+    ------
+    ValueError
+        When ``spec`` is malformed, names a module outside the ``scancloud`` package, or its
+        factory is missing.
+    """
+    if not spec:
+        return None
+    module, _, name = spec.partition(":")
+    if not name or not module.startswith("scancloud."):
+        raise ValueError(
+            f"base policy {spec!r}: expected 'scancloud.<module>:<factory>' (only ScanCloud's "
+            "own modules are imported)"
+        )
+    factory = getattr(importlib.import_module(module), name, None)
+    if not callable(factory):
+        raise ValueError(f"base policy {spec!r}: {module} has no factory {name!r}")
+    base = factory(**args)
+    base.requires_grad_(False)
+    return base
 
 
 class Critic(nn.Module):
@@ -336,7 +433,10 @@ class DDPGAgent:
         obs_dim, action_dim = int(np.prod(observation_space.shape)), low.size
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
-            self.actor = Actor(obs_dim, low, high, cfg.hidden).to(self.device)
+            base = build_base(cfg.base_policy, cfg.base_args)
+            self.actor = Actor(obs_dim, low, high, cfg.hidden, base, cfg.residual_scale).to(
+                self.device
+            )
             self._learner: _Learner | None = None
             if not actor_only:
                 critic = Critic(obs_dim, action_dim, cfg.hidden).to(self.device)
@@ -567,7 +667,7 @@ class DDPGAgent:
         state = torch.load(path, map_location=dev, weights_only=True)
         _check_format(state)
         cfg_dict = dict(state["config"])
-        cfg = DDPGConfig(**(cfg_dict | {"hidden": tuple(cfg_dict["hidden"])}))
+        cfg = DDPGConfig(**cfg_dict)
         obs_space, action_space = (
             gym.spaces.Box(low, high, dtype=low.dtype)
             for low, high in (
@@ -779,7 +879,9 @@ def train(
         raise ValueError("collect_chunk > 0 steps a child's environment: give env_factory")
     if parallel:
         assert env_factory is not None
-        spec = ActorSpec.from_spaces(obs_space, action_space, cfg.hidden)
+        spec = ActorSpec.from_spaces(
+            obs_space, action_space, cfg.hidden, cfg.base_policy, cfg.base_args, cfg.residual_scale
+        )
         source: ChunkCollector | LocalCollector = ChunkCollector(
             env_factory, spec, env_seed, noise_seed, demonstrator
         )

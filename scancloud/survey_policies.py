@@ -23,9 +23,12 @@ import math
 from typing import Protocol
 
 import numpy as np
+import torch
 
 from scancloud.env import SurveyEnv, encode_action
-from scancloud.observation import ObservationConfig, observation_layout
+from scancloud.frontier import FrontierConfig, FrontierSurvey, frontier_action
+from scancloud.observation import ObservationConfig
+from scancloud.scene import Area
 
 
 class Actor(Protocol):
@@ -133,21 +136,39 @@ class RandomWalkPolicy:
         return a
 
 
+def frontier_config(env: SurveyEnv, line_spacing_m: float = 0.25, **score: float) -> FrontierConfig:
+    """The :class:`~scancloud.frontier.FrontierConfig` of ``env`` (its scene's area, once
+    reset, else its scene distribution's; its speeds, step, stacks and observation layout),
+    with the survey's line spacing and score."""
+    c, o = env.cfg, env.cfg.observation
+    if env.scene is not None:
+        a = env.scene.area
+    else:
+        a = Area(0.0, c.scenes.area_m, 0.0, c.scenes.area_m)
+    return FrontierConfig(
+        area_width_m=a.x_max_m - a.x_min_m,
+        area_height_m=a.y_max_m - a.y_min_m,
+        speed_min_m_per_s=c.speed_m_per_s[0],
+        speed_max_m_per_s=c.speed_m_per_s[1],
+        step_s=c.step_s,
+        max_stacks=c.max_stacks,
+        line_spacing_m=line_spacing_m,
+        envelope_bins=o.envelope_bins,
+        max_depth_m=o.max_depth_m,
+        map_cells=o.map_cells,
+        coverage_traces=o.coverage_traces,
+        **score,
+    )
+
+
 def frontier_target(
     obs: np.ndarray,
     cfg: ObservationConfig,
-    base: float = 0.05,
-    exponent: float = 1.0,
-    distance_offset: float = 0.5,
+    base: float = FrontierConfig.base,
+    exponent: float = FrontierConfig.exponent,
+    distance_offset: float = FrontierConfig.distance_offset,
 ) -> tuple[float, float]:
-    """The map cell a frontier survey heads for, from the observation alone.
-
-    Each cell ``c`` of the coarse map scores
-    ``(1 - coverage_c) (base + interest_c ** exponent) / (distance_offset + d_c)``: the
-    ``interest`` of a cell is the strongest amplitude level in it and its 8 neighbours, above
-    the median level of the covered cells and scaled to ``[0, 1]``; ``d_c`` is the distance
-    from the cart in the observation's normalised coordinates. Uncovered cells beside echoes
-    come first, near ones before far ones; where nothing was seen, ``base`` makes it explore.
+    """The map cell the frontier survey heads for, from the observation alone.
 
     Parameters
     ----------
@@ -156,7 +177,7 @@ def frontier_target(
     cfg : ObservationConfig
         Its layout.
     base, exponent, distance_offset : float
-        The score's parameters.
+        The score's parameters (:mod:`scancloud.frontier`).
 
     Returns
     -------
@@ -164,86 +185,62 @@ def frontier_target(
         The chosen cell's centre in normalised coordinates (``[-1, 1]``, as the observation's
         cart position).
     """
-    lay = observation_layout(cfg)
+    survey = FrontierSurvey(
+        FrontierConfig(
+            base=base,
+            exponent=exponent,
+            distance_offset=distance_offset,
+            envelope_bins=cfg.envelope_bins,
+            max_depth_m=cfg.max_depth_m,
+            map_cells=cfg.map_cells,
+            coverage_traces=cfg.coverage_traces,
+        )
+    )
+    with torch.no_grad():
+        ix, iy = survey.target_cells(torch.as_tensor(np.ravel(obs)).unsqueeze(0))
     n = cfg.map_cells
-    coverage = obs[lay["coverage"]].reshape(n, n)
-    level = obs[lay["map_amplitude"]].reshape(n, n)
-    padded = np.pad(level, 1)
-    near = np.max([padded[i : i + n, j : j + n] for i in range(3) for j in range(3)], axis=0)
-    seen = level[coverage > 0]
-    floor = float(np.median(seen)) if seen.size else 0.0
-    interest = np.clip((near - floor) / max(1e-6, 1.0 - floor), 0.0, 1.0)
-    centres = (np.arange(n) + 0.5) / n * 2.0 - 1.0
-    cx, cy = np.meshgrid(centres, centres)  # [iy, ix], as the map
-    x, y = (float(v) for v in obs[lay["cart"]][:2])
-    d = np.hypot(cx - x, cy - y)
-    score = (1.0 - coverage) * (base + interest**exponent) / (distance_offset + d)
-    iy, ix = np.unravel_index(int(np.argmax(score)), score.shape)
-    return float(cx[iy, ix]), float(cy[iy, ix])
+    return (int(ix[0]) + 0.5) / n * 2.0 - 1.0, (int(iy[0]) + 0.5) / n * 2.0 - 1.0
 
 
 class FrontierPolicy:
     """Echo-seeking frontier survey in lawnmower lines, a function of the observation alone.
 
-    The cell to survey next is :func:`frontier_target`'s. The cart surveys it as a
-    lawnmower would: along x, on lines ``line_spacing_m`` apart (the classifier's training
-    surveys), the lower line of a cell's row first and the upper one once the cell is half
-    covered; between lines and rows it moves along y. The clouds it leaves are the ones the
-    classifier learnt from, only recorded where the echoes are first.
+    The rule is :class:`scancloud.frontier.FrontierSurvey`'s (its module docstring): the
+    least covered map cell near the strongest echoes so far first, surveyed in lawnmower lines
+    ``line_spacing_m`` apart (the classifier's training surveys), the rest of the area after.
+    The clouds it leaves are the ones the classifier learnt from, only recorded where the
+    echoes are first.
 
     Parameters
     ----------
     line_spacing_m : float
         Distance between survey lines, m.
     base, exponent, distance_offset : float
-        :func:`frontier_target`'s score.
+        The cell score's parameters.
     """
 
     def __init__(
         self,
-        line_spacing_m: float = 0.25,
-        base: float = 0.05,
-        exponent: float = 1.0,
-        distance_offset: float = 0.5,
+        line_spacing_m: float = FrontierConfig.line_spacing_m,
+        base: float = FrontierConfig.base,
+        exponent: float = FrontierConfig.exponent,
+        distance_offset: float = FrontierConfig.distance_offset,
     ) -> None:
         self.line_spacing_m = line_spacing_m
         self.score = {"base": base, "exponent": exponent, "distance_offset": distance_offset}
+        self.survey: FrontierSurvey | None = None
 
     def reset(self, env: SurveyEnv) -> None:
-        """The survey keeps no state between steps: all it needs is in the observation."""
+        """Take the episode's geometry; the survey keeps no other state between steps."""
+        cfg = frontier_config(env, self.line_spacing_m, **self.score)
+        if self.survey is None or self.survey.cfg != cfg:
+            self.survey = FrontierSurvey(cfg)
 
     def act(self, env: SurveyEnv, observation: np.ndarray) -> np.ndarray:
         """The next move toward (or through) the target cell; full speed along the lines."""
-        assert env.scene is not None
-        cfg, area = env.cfg, env.scene.area
-        lay = observation_layout(cfg.observation)
-        n = cfg.observation.map_cells
-        w, h = area.x_max_m - area.x_min_m, area.y_max_m - area.y_min_m
-        tx, ty = frontier_target(observation, cfg.observation, **self.score)
-        cart = observation[lay["cart"]]
-        x = area.x_min_m + (float(cart[0]) + 1.0) / 2.0 * w
-        y = area.y_min_m + (float(cart[1]) + 1.0) / 2.0 * h
-        ix = min(n - 1, int((tx + 1.0) / 2.0 * n))
-        iy = min(n - 1, int((ty + 1.0) / 2.0 * n))
-        x0, x1 = area.x_min_m + ix * w / n, area.x_min_m + (ix + 1) * w / n
-        coverage = float(observation[lay["coverage"]][iy * n + ix])
-        lines = max(1, round(h / n / self.line_spacing_m))
-        k = min(lines - 1, int(coverage * lines))
-        line_y = area.y_min_m + iy * h / n + (k + 0.5) * self.line_spacing_m
-        lo, hi = cfg.speed_m_per_s
-        if abs(y - line_y) > 0.5 * lo * cfg.step_s:  # off the line: step onto it along y
-            d = line_y - y
-            speed = min(hi, max(lo, abs(d) / cfg.step_s))
-            return encode_action(math.copysign(0.5 * math.pi, d), speed, 1, cfg)
-        if x < x0:
-            heading = 0.0
-        elif x > x1:
-            heading = math.pi
-        else:  # inside the cell: carry on through it, turning at its edge
-            heading = 0.0 if cart[2] >= 0 else math.pi
-            if abs((x1 if heading == 0.0 else x0) - x) < 1e-6:
-                heading = math.pi - heading
-        return encode_action(heading, hi, 1, cfg)
+        self.reset(env)  # the geometry is the env's: cheap to check, and never stale
+        assert self.survey is not None
+        return frontier_action(self.survey, observation)
 
 
 class ActorPolicy:

@@ -86,6 +86,19 @@ class PolicyPublic(BaseModel):
     device: str = Field(description="torch device of the actor")
     torch_threads: int
     hidden: list[int] = Field(description="hidden-layer widths of the actor")
+    base_policy: str = Field(
+        default="",
+        description="a residual actor's base policy ('module:factory'; '' for a plain actor): "
+        "the action is the base's plus the network's correction",
+    )
+    base_args: dict[str, float | int | str] = Field(
+        default_factory=dict, description="the base policy's parameters"
+    )
+    residual_scale: float | list[float] = Field(
+        default=1.0,
+        description="a residual actor's largest correction, in half-ranges (one, or one per "
+        "action dimension)",
+    )
     max_batch: int = Field(description="observations one act request may hold at most")
     auto_reload: str = Field(description="how a changed checkpoint file is picked up")
     observation_space: SpacePublic

@@ -168,6 +168,13 @@ def load_policy(path: Path, settings: PolicySettings) -> LoadedPolicy:
         device=str(device),
         torch_threads=torch.get_num_threads(),
         hidden=list(agent.cfg.hidden),
+        base_policy=agent.cfg.base_policy,
+        base_args=dict(agent.cfg.base_args),
+        residual_scale=(
+            list(agent.cfg.residual_scale)
+            if isinstance(agent.cfg.residual_scale, tuple)
+            else agent.cfg.residual_scale
+        ),
         max_batch=settings.max_batch,
         auto_reload=(
             f"the checkpoint's mtime is checked every {settings.reload_poll_s:g} s"

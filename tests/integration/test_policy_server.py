@@ -17,11 +17,14 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
+import torch
 from gymnasium import spaces
 
 from clients.local_service import LocalPolicyServer
 from scancloud.ddpg import DDPGAgent, DDPGConfig
+from scancloud.frontier import FrontierConfig, FrontierSurvey
 from scancloud.observation import ObservationConfig, observation_bounds, observation_layout
+from scancloud.survey_training import FRONTIER_BASE
 
 OBS_DIM = 160
 MAX_BATCH = 64
@@ -329,3 +332,37 @@ def test_a_missing_checkpoint_stops_the_server_at_start(
     assert exc.value.exit_code == 2
     err = capsys.readouterr().err
     assert str(missing) in err.replace("\n", "") and "scancloud train" in err
+
+
+def test_a_residual_actor_is_served_with_its_base(
+    served: Served, rng: np.random.Generator, back_to_serving: None
+) -> None:
+    low, high = observation_bounds(ObservationConfig())
+    cfg = DDPGConfig(
+        hidden=(64, 64),
+        device="cpu",
+        base_policy=FRONTIER_BASE,
+        base_args=FrontierConfig().to_dict(),
+        residual_scale=(0.0, 0.5, 0.5),
+    )
+    path = served.tmp / "residual.pt"
+    DDPGAgent(
+        cfg,
+        spaces.Box(low, high, dtype=np.float32),
+        spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32),
+        seed=2,
+    ).save(path, actor_only=True)
+    r = served.http.post("/v1/policy/reload", json={"path": str(path)})
+    assert r.status_code == 200, r.text
+    info = served.http.get("/v1/policy").json()
+    assert info["base_policy"] == FRONTIER_BASE and info["residual_scale"] == [0.0, 0.5, 0.5]
+    assert info["base_args"]["distance_offset"] == FrontierConfig().distance_offset
+    obs = _obs(served, rng, 8)
+    r = served.http.post("/v1/policy/act", json={"observations": obs.tolist()})
+    assert r.status_code == 200, r.text
+    actions = np.asarray(r.json()["actions"])
+    np.testing.assert_allclose(actions, [agent(path).act(o) for o in obs], atol=1e-6)
+    # the heading is the frontier survey's alone (scale 0)
+    survey = FrontierSurvey(FrontierConfig())
+    with torch.no_grad():
+        np.testing.assert_array_equal(actions[:, 0], survey(torch.as_tensor(obs)).numpy()[:, 0])

@@ -352,3 +352,62 @@ def test_extend_stores_as_repeated_adds_do() -> None:
     assert (one.pos, one.size) == (many.pos, many.size) == (2, 5)
     for a, b in zip(one.stored(), many.stored(), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+RESIDUAL = replace(
+    BANDIT,
+    base_policy="scancloud.ddpg:constant_policy",
+    base_args={"action": [0.4]},
+)
+
+
+def test_a_residual_actor_starts_at_its_base_and_learns_the_correction() -> None:
+    env = TargetActionEnv()
+    obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
+    untrained = DDPGAgent(RESIDUAL, env.observation_space, env.action_space, seed=0)
+    # the network's output layer starts within +-3e-3: the action is the base's
+    assert np.allclose([untrained.act(o)[0] for o in obs], 0.4, atol=0.01)
+    # learnt in a child process (the spec carries the base), as the survey trains
+    h = train_bandit(replace(RESIDUAL, collect_chunk=50), 0, env_factory=TargetActionEnv)
+    assert h.agent is not None
+    actions = np.array([h.agent.act(o)[0] for o in obs])
+    assert np.all(np.abs(actions - 0.6) < 0.1), actions
+    assert sum(p.numel() for p in h.agent.actor.parameters() if p.requires_grad) == sum(
+        p.numel() for p in h.agent.actor.net.parameters()
+    )
+
+
+def test_residual_scale_bounds_the_correction(tmp_path: Path) -> None:
+    cfg = replace(RESIDUAL, base_args={"action": [0.0]}, residual_scale=0.1)
+    h = train_bandit(cfg, 0)
+    assert h.agent is not None
+    obs = np.random.default_rng(1).uniform(-1, 1, (50, 2)).astype(np.float32)
+    actions = np.array([h.agent.act(o)[0] for o in obs])
+    assert np.all(actions <= 0.1 + 1e-6) and actions.mean() > 0.09  # pushed to its bound
+    h.agent.save(tmp_path / "r.pt", actor_only=True)
+    back = DDPGAgent.load(tmp_path / "r.pt", device="cpu", actor_only=True)
+    assert back.cfg.base_policy == cfg.base_policy and back.cfg.residual_scale == 0.1
+    np.testing.assert_array_equal([back.act(o) for o in obs], [h.agent.act(o) for o in obs])
+    # a scale of 0 leaves the dimension to the base
+    h = train_bandit(replace(RESIDUAL, residual_scale=(0.0,), total_steps=300), 0)
+    assert h.agent is not None
+    np.testing.assert_allclose([h.agent.act(o)[0] for o in obs], 0.4, atol=1e-6)
+    env = TargetActionEnv()
+    with pytest.raises(ValueError, match="one per action dimension"):
+        DDPGAgent(
+            replace(RESIDUAL, residual_scale=(0.1, 0.2)), env.observation_space, env.action_space
+        )
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("os:system", "only ScanCloud's own modules"),
+        ("scancloud.ddpg", "expected 'scancloud.<module>:<factory>'"),
+        ("scancloud.ddpg:no_such_factory", "has no factory 'no_such_factory'"),
+    ],
+)
+def test_a_base_policy_must_name_a_scancloud_factory(spec: str, message: str) -> None:
+    env = TargetActionEnv()
+    with pytest.raises(ValueError, match=message):
+        DDPGAgent(replace(SMALL, base_policy=spec), env.observation_space, env.action_space)

@@ -1,14 +1,19 @@
-"""The frontier survey: its choice of cell on tiny maps, and its lawnmower lines in the env."""
+"""The frontier survey: its choice of cell on tiny maps, its lawnmower lines in the env, its
+batched form, and the residual actor built on it."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import torch
 
+from scancloud.ddpg import DDPGAgent, DDPGConfig
 from scancloud.env import EnvConfig, SurveyEnv, decode_action
+from scancloud.frontier import FrontierSurvey
 from scancloud.observation import ObservationConfig, observation_layout, observation_size
-from scancloud.survey_policies import FrontierPolicy, frontier_target
+from scancloud.survey_policies import FrontierPolicy, frontier_config, frontier_target
+from scancloud.survey_training import FRONTIER_BASE
 
 CFG = ObservationConfig(map_cells=4)
 LAY = observation_layout(CFG)
@@ -75,3 +80,50 @@ def test_the_frontier_survey_drives_lawnmower_lines() -> None:
     # the moves along x lie on the 0.25 m lines (line centres at 0.125 + k 0.25, within 5 cm)
     offsets = (np.asarray(along_x_y) - 0.125) / 0.25
     assert len(offsets) > 20 and np.all(np.abs(offsets - np.round(offsets)) * 0.25 <= 0.05 + 1e-9)
+
+
+def test_the_batched_survey_acts_as_the_policy_does_one_step_at_a_time() -> None:
+    env = SurveyEnv(EnvConfig(split="test"))
+    policy = FrontierPolicy()
+    obs, _ = env.reset(seed=1, options={"scene_seed": 10})
+    policy.reset(env)
+    observations, actions = [], []
+    rng = np.random.default_rng(0)
+    for _ in range(80):
+        action = policy.act(env, obs)
+        observations.append(obs)
+        actions.append(action)
+        # every fourth move a random one, so that the survey also meets states it would avoid
+        step = rng.uniform(-1, 1, 3).astype(np.float32) if len(actions) % 4 == 0 else action
+        obs, _, terminated, truncated, _ = env.step(step)
+        if terminated or truncated:
+            break
+    survey = FrontierSurvey(frontier_config(env))
+    with torch.no_grad():
+        batched = survey(torch.as_tensor(np.array(observations))).numpy()
+    np.testing.assert_array_equal(batched, np.array(actions))
+
+
+def test_a_residual_actor_on_the_frontier_base_is_the_survey_plus_its_correction() -> None:
+    env = SurveyEnv(EnvConfig(split="test"))
+    obs, _ = env.reset(seed=0, options={"scene_seed": 15})
+    cfg = DDPGConfig(
+        hidden=(16,),
+        device="cpu",
+        base_policy=FRONTIER_BASE,
+        base_args=frontier_config(env).to_dict(),
+        residual_scale=0.5,
+    )
+    agent = DDPGAgent(cfg, env.observation_space, env.action_space, seed=0, actor_only=True)
+    last = agent.actor.net[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([0.2, 0.0, 0.4]))
+    policy = FrontierPolicy()
+    policy.reset(env)
+    for _ in range(30):
+        expected = policy.act(env, obs) + 0.5 * np.tanh([0.2, 0.0, 0.4])
+        np.testing.assert_allclose(agent.act(obs), np.clip(expected, -1, 1), atol=1e-6)
+        obs, _, terminated, truncated, _ = env.step(agent.act(obs))
+        if terminated or truncated:
+            break

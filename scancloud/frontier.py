@@ -1,0 +1,193 @@
+"""The frontier survey as a batched torch function of the observation (its one implementation).
+
+An echo-seeking survey in lawnmower lines, computed from the observation alone
+(:mod:`scancloud.observation`), so that the same rule serves as
+
+* a survey policy of its own (:class:`scancloud.survey_policies.FrontierPolicy`, one
+  observation at a time);
+* the demonstrator DDPG learns from (:mod:`scancloud.survey_training`);
+* the base of a residual actor (:class:`scancloud.ddpg.Actor` with ``base``): the actor's
+  action is this survey's plus a learnt correction, so learning starts from a survey that
+  already works and the critic's gradient refines it (residual policy learning, Silver et
+  al. [1]_, Johannink et al. [2]_).
+
+The rule. Each cell ``c`` of the observation's coarse map scores
+``(1 - coverage_c) (base + interest_c ** exponent) / (distance_offset + d_c)``: ``interest``
+is the strongest amplitude level in the cell and its 8 neighbours above the median level of
+the covered cells, scaled to ``[0, 1]``; ``d_c`` is the distance from the cart in the
+observation's normalised coordinates. The best cell is surveyed as a lawnmower would: along x,
+on lines ``line_spacing_m`` apart (the classifier's training surveys), the lower line of the
+cell's row first and the next once the cell is covered that far; between lines and rows the
+cart moves along y. Full speed, one stack.
+
+References
+----------
+.. [1] T. Silver, K. Allen, J. Tenenbaum and L. Kaelbling, "Residual policy learning",
+       arXiv:1812.06298, 2018.
+.. [2] T. Johannink, S. Bahl, A. Nair, J. Luo, A. Kumar, M. Loskyll, J. A. Ojea, E. Solowjow
+       and S. Levine, "Residual reinforcement learning for robot control", ICRA 2019.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from scancloud.observation import ObservationConfig, observation_layout
+
+
+@dataclass(frozen=True)
+class FrontierConfig:
+    """Geometry and score of the frontier survey (plain numbers, so a checkpoint holds them).
+
+    Attributes
+    ----------
+    area_width_m, area_height_m : float
+        The survey area the observation's normalised coordinates span, m.
+    speed_min_m_per_s, speed_max_m_per_s : float
+        The action's speed range (:attr:`scancloud.env.EnvConfig.speed_m_per_s`).
+    step_s : float
+        Duration of one step, s.
+    max_stacks : int
+        Largest stack count of the action.
+    line_spacing_m : float
+        Distance between survey lines, m.
+    base, exponent, distance_offset : float
+        The cell score's parameters (module docstring). ``distance_offset`` 0.25 was chosen
+        on 100 training scenes over 0.5 and 1.0 (``docs/adaptive.md``).
+    envelope_bins, max_depth_m, map_cells, coverage_traces
+        The :class:`~scancloud.observation.ObservationConfig` the observations follow.
+    """
+
+    area_width_m: float = 4.0
+    area_height_m: float = 4.0
+    speed_min_m_per_s: float = 0.1
+    speed_max_m_per_s: float = 0.5
+    step_s: float = 1.0
+    max_stacks: int = 8
+    line_spacing_m: float = 0.25
+    base: float = 0.05
+    exponent: float = 1.0
+    distance_offset: float = 0.25
+    envelope_bins: int = 16
+    max_depth_m: float = 2.0
+    map_cells: int = 8
+    coverage_traces: int = 20
+
+    @property
+    def observation(self) -> ObservationConfig:
+        """The observation layout's configuration."""
+        return ObservationConfig(
+            self.envelope_bins, self.max_depth_m, self.map_cells, self.coverage_traces
+        )
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain numbers (a checkpoint's ``weights_only`` load reads them)."""
+        return asdict(self)
+
+
+def _median_of_covered(level: torch.Tensor, covered: torch.Tensor) -> torch.Tensor:
+    """Per row, numpy's median of ``level`` where ``covered`` (mean of the two middle values
+    of an even count), 0 where nothing is covered."""
+    k = covered.sum(dim=1)
+    ordered = torch.sort(torch.where(covered, level, torch.inf), dim=1).values
+    lo = ((k - 1).clamp_min(0) // 2).unsqueeze(1)
+    hi = (k // 2).clamp_max(level.shape[1] - 1).unsqueeze(1)
+    median = 0.5 * (ordered.gather(1, lo) + ordered.gather(1, hi)).squeeze(1)
+    return torch.where(k > 0, median, torch.zeros_like(median))
+
+
+class FrontierSurvey(nn.Module):
+    """The frontier survey's action for a batch of observations (no trainable parameters).
+
+    Parameters
+    ----------
+    cfg : FrontierConfig
+        Geometry and score.
+
+    Notes
+    -----
+    Computed in float64, so that near ties between cells are broken as a numpy version of
+    the rule would break them; the returned actions are float32.
+    """
+
+    def __init__(self, cfg: FrontierConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        lay = observation_layout(cfg.observation)
+        self.cart = lay["cart"]
+        self.coverage = lay["coverage"]
+        self.level = lay["map_amplitude"]
+        n = cfg.map_cells
+        centres = (torch.arange(n, dtype=torch.float64) + 0.5) / n * 2.0 - 1.0
+        cy, cx = torch.meshgrid(centres, centres, indexing="ij")  # [iy, ix], as the map
+        self.register_buffer("cx", cx.reshape(-1), persistent=False)
+        self.register_buffer("cy", cy.reshape(-1), persistent=False)
+
+    def target_cells(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Column and row (int64, (batch,)) of the cell each observation's survey heads for.
+
+        Parameters
+        ----------
+        obs : torch.Tensor
+            Observations, (batch, observation size).
+        """
+        c = self.cfg
+        n = c.map_cells
+        o = obs.to(torch.float64)
+        coverage = o[:, self.coverage]
+        level = o[:, self.level].reshape(-1, 1, n, n)
+        near = nn.functional.max_pool2d(level, 3, stride=1, padding=1).reshape(-1, n * n)
+        floor = _median_of_covered(level.reshape(-1, n * n), coverage > 0).unsqueeze(1)
+        interest = ((near - floor) / (1.0 - floor).clamp_min(1e-6)).clamp(0.0, 1.0)
+        xy = o[:, self.cart.start : self.cart.start + 2]
+        d = torch.hypot(self.cx - xy[:, :1], self.cy - xy[:, 1:])
+        score = (1.0 - coverage) * (c.base + interest**c.exponent) / (c.distance_offset + d)
+        best = torch.argmax(score, dim=1)
+        return best % n, best // n
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Actions in ``[-1, 1]^3`` (float32, (batch, 3)): heading / pi, speed, stacks."""
+        c = self.cfg
+        n = c.map_cells
+        o = obs.to(torch.float64)
+        ix, iy = self.target_cells(obs)
+        w, h = c.area_width_m, c.area_height_m
+        cart = o[:, self.cart]
+        x = (cart[:, 0] + 1.0) / 2.0 * w  # area-relative metres
+        y = (cart[:, 1] + 1.0) / 2.0 * h
+        x0, x1 = ix * w / n, (ix + 1) * w / n
+        coverage = o[:, self.coverage].gather(1, (iy * n + ix).unsqueeze(1)).squeeze(1)
+        lines = max(1, round(h / n / c.line_spacing_m))
+        k = torch.clamp((coverage * lines).floor(), max=lines - 1)
+        line_y = iy * h / n + (k + 0.5) * c.line_spacing_m
+        lo, hi = c.speed_min_m_per_s, c.speed_max_m_per_s
+        dy = line_y - y
+        off_line = dy.abs() > 0.5 * lo * c.step_s
+        # along x: toward the cell, else on through it, turning at its far edge
+        east = torch.where(x < x0, True, torch.where(x > x1, False, cart[:, 2] >= 0))
+        inside = (x >= x0) & (x <= x1)
+        at_edge = inside & ((torch.where(east, x1, x0) - x).abs() < 1e-6)
+        east = torch.where(at_edge, ~east, east)
+        heading = torch.where(east, 0.0, 1.0)  # heading / pi
+        speed = torch.full_like(x, hi)
+        heading = torch.where(off_line, torch.where(dy >= 0, 0.5, -0.5), heading)
+        speed = torch.where(off_line, (dy.abs() / c.step_s).clamp(lo, hi), speed)
+        v = torch.zeros_like(speed) if hi == lo else 2.0 * (speed - lo) / (hi - lo) - 1.0
+        stacks = torch.full_like(x, -1.0 if c.max_stacks > 1 else 0.0)
+        return torch.stack([heading, v, stacks], dim=1).clamp(-1.0, 1.0).to(torch.float32)
+
+
+def frontier_action(survey: FrontierSurvey, obs: np.ndarray) -> np.ndarray:
+    """The survey's action (float32, (3,)) for one observation."""
+    with torch.no_grad():
+        return survey(torch.as_tensor(np.ravel(obs)).unsqueeze(0))[0].numpy()
+
+
+def frontier_survey(**config: float) -> FrontierSurvey:
+    """A :class:`FrontierSurvey` of ``FrontierConfig(**config)`` (the factory a residual
+    actor's :attr:`scancloud.ddpg.DDPGConfig.base_policy` names)."""
+    return FrontierSurvey(FrontierConfig(**config))
