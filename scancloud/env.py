@@ -107,6 +107,11 @@ class EnvConfig:
         How many: one analysis of a small partial cloud can be confidently wrong.
     finish_bonus : float
         Reward added on that early end (see :class:`SurveyEnv` on the reward).
+    truth_reward : bool
+        Training with the simulator's ground truth: an analysis that names a wrong class
+        contributes ``-r_sc`` instead of ``r_sc``, and an early end on a wrong class costs the
+        finish bonus instead of paying it (see :class:`SurveyEnv`). Off: Algorithm 1's
+        confidence reward, which is all a live survey can compute.
     edge_penalty : float
         Reward taken per share of a commanded move that the area's edge cut off.
     battery : Battery
@@ -131,6 +136,7 @@ class EnvConfig:
     confidence_stop: float = 0.7
     confirmations: int = 2
     finish_bonus: float = 10.0
+    truth_reward: bool = False
     edge_penalty: float = 0.5
     battery: Battery = field(default_factory=Battery)
     observation: ObservationConfig = field(default_factory=ObservationConfig)
@@ -364,6 +370,12 @@ class SurveyEnv(gym.Env):
     area's edge costs :attr:`EnvConfig.edge_penalty` times the share cut off (a first actor
     trained without it settled on driving into an edge, where nothing is found).
 
+    With :attr:`EnvConfig.truth_reward` (for training in simulation only) the confidence is
+    signed by the ground truth: a confidently wrong analysis costs what a confidently right
+    one pays, and so does an early end on a wrong class. Algorithm 1 pays for confidence
+    alone, and a learner maximising it learns to settle on a class quickly, right or wrong
+    (``docs/adaptive.md``).
+
     Parameters
     ----------
     config : EnvConfig, optional
@@ -536,6 +548,8 @@ class SurveyEnv(gym.Env):
             self.since_analysis = 0
             if self.predicted == ShapeClass.NONE.value:
                 r_sc = 0.0  # confidence that nothing is there earns nothing
+            elif self.cfg.truth_reward and self.predicted != self.scene.label.value:
+                r_sc = -r_sc
         reward, self.carried = combine_rewards(
             [r_amp], [analysed], [r_sc], [r_roi], self.cfg.weights, self.carried
         )
@@ -543,7 +557,8 @@ class SurveyEnv(gym.Env):
             self.analyses, self.cfg.confidence_stop, self.cfg.confirmations
         )
         if confident:
-            reward = reward + self.cfg.finish_bonus
+            right = not self.cfg.truth_reward or self.predicted == self.scene.label.value
+            reward = reward + (self.cfg.finish_bonus if right else -self.cfg.finish_bonus)
         reward = reward - self.cfg.edge_penalty * edge_share
         terminated = bool(confident or self.battery <= 0.0)
         truncated = bool(not terminated and self.steps >= self.cfg.max_steps)

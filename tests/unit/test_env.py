@@ -308,3 +308,43 @@ def test_a_move_cut_by_the_edge_is_penalised(env: SurveyEnv) -> None:
     assert env.xy == pytest.approx((4.0, 2.0))
     assert info["edge_share"] == pytest.approx(0.6)
     assert reward == pytest.approx(info["r_amp"] - cfg.edge_penalty * 0.6)
+
+
+def _lawnmower_rewards(
+    scene_seed: int, truth: bool, bonus: float = 10.0
+) -> tuple[list[float], list[dict], bool]:
+    env = SurveyEnv(EnvConfig(confidence_stop=0.0, truth_reward=truth, finish_bonus=bonus))
+    env.reset(seed=0, options={"scene_seed": scene_seed})
+    policy = LawnmowerPolicy()
+    policy.reset(env)
+    rewards, infos = [], []
+    while True:
+        _, reward, term, trunc, info = env.step(policy.act(env))
+        rewards.append(reward)
+        infos.append(info)
+        if term or trunc:
+            return rewards, infos, term
+
+
+def test_truth_reward_signs_the_confidence_by_the_ground_truth() -> None:
+    seen = set()
+    for scene_seed in range(1, 60):
+        plain, infos, settled = _lawnmower_rewards(scene_seed, truth=False)
+        signed, _, _ = _lawnmower_rewards(scene_seed, truth=True)
+        first = next(k for k, info in enumerate(infos) if info["analysed"])
+        np.testing.assert_allclose(signed[:first], plain[:first])  # no analysis yet: the same
+        info = infos[first]
+        if info["predicted"] in (info["label"], "none"):
+            assert signed[first] == pytest.approx(plain[first])
+            seen.add("right")
+        else:  # a wrong class costs its confidence instead of paying it (w_sc = 1)
+            assert signed[first] - plain[first] == pytest.approx(-2.0 * info["confidence"])
+            seen.add("wrong")
+        if settled:  # the early end pays the bonus on the right class, costs it on a wrong one
+            no_bonus, _, _ = _lawnmower_rewards(scene_seed, truth=True, bonus=0.0)
+            right = infos[-1]["class_correct"]
+            assert signed[-1] - no_bonus[-1] == pytest.approx(10.0 if right else -10.0)
+            seen.add(f"settled {'right' if right else 'wrong'}")
+        if {"right", "wrong", "settled right", "settled wrong"} <= seen:
+            break
+    assert {"right", "wrong", "settled right", "settled wrong"} <= seen, seen
