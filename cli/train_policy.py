@@ -72,12 +72,32 @@ def report_markdown(
         f"one update every {cfg.train_freq} steps; the environment steps in a child process "
         f"in chunks of {cfg.collect_chunk} steps (0: serial).",
         "",
+        *(
+            [
+                f"Residual actor: its action is `{cfg.base_policy}`'s (the frontier survey, "
+                "`scancloud.frontier`) plus the network's correction, at most "
+                + (
+                    ", ".join(
+                        f"{v:g} ({name})"
+                        for v, name in zip(
+                            cfg.residual_scale, ("heading", "speed", "stacks"), strict=False
+                        )
+                    )
+                    if isinstance(cfg.residual_scale, tuple)
+                    else f"{cfg.residual_scale:g}"
+                )
+                + " of the action's half-range.",
+                "",
+            ]
+            if cfg.base_policy
+            else []
+        ),
         f"Demonstrations (`scancloud.survey_policies.FrontierPolicy`): {cfg.demo_steps} steps "
         f"in {len(history.demo_returns)} episodes, mean return "
         f"{np.mean(history.demo_returns) if history.demo_returns else float('nan'):.2f}; "
         f"{cfg.pretrain_updates} pre-training updates (behaviour-cloning loss "
         + " -> ".join(
-            f"{x:.3f}"
+            f"{x:.3g}"
             for x in history.pretrain_bc_losses[:: max(1, len(history.pretrain_bc_losses) // 4)]
         )
         + f"); Q-filtered behaviour cloning of weight {cfg.bc_weight} during learning"

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from functools import partial
 from pathlib import Path
 
@@ -13,10 +13,14 @@ import numpy as np
 from scancloud.analysis import AnalysisConfig, ClassifierLike
 from scancloud.ddpg import DDPGConfig, History, train
 from scancloud.env import EnvConfig, SurveyEnv
-from scancloud.survey_policies import FrontierPolicy
+from scancloud.survey_policies import FrontierPolicy, frontier_config
+
+FRONTIER_BASE = "scancloud.frontier:frontier_survey"
+"""The residual actor's base policy: :class:`scancloud.frontier.FrontierSurvey`."""
 
 POLICY_CONFIG = DDPGConfig(
     hidden=(256, 256),
+    actor_lr=1e-4,
     noise_sigma=0.1,
     learning_starts=0,
     train_freq=2,
@@ -24,18 +28,28 @@ POLICY_CONFIG = DDPGConfig(
     eval_episodes=8,
     demo_steps=20_000,
     pretrain_updates=20_000,
-    bc_weight=0.4,
+    bc_weight=2.0,
     relabel=True,
     collect_chunk=50,
+    base_policy=FRONTIER_BASE,
+    residual_scale=(0.0, 0.5, 0.5),
 )
-"""DDPG on the survey: the paper's buffer (5e4) and minibatch (32), learning from
-demonstrations of :class:`~scancloud.survey_policies.FrontierPolicy` (10,000 steps, 5,000
-pre-training updates, a Q-filtered behaviour-cloning term of weight 0.4, Fujimoto and Gu's
-``1 / alpha`` with ``alpha = 2.5``) in place of random warm-up steps, exploration noise 0.1 of
-the half-range, evaluations (8 episodes) every 2,500 steps on training scenes (held-out
-scenes are for ``scancloud evaluate`` alone). Without demonstrations (``demo_steps=0``) the
-actor learnt from random exploration alone never beat a random walk
-(``docs/adaptive.md``)."""
+"""DDPG on the survey: the paper's buffer (5e4) and minibatch (32); a residual actor on the
+frontier survey (:data:`FRONTIER_BASE`) that leaves the heading to it and corrects speed and
+stacks by up to half their range; learning from demonstrations of
+:class:`~scancloud.survey_policies.FrontierPolicy` (20,000 steps, 20,000 pre-training updates,
+then a Q-filtered behaviour-cloning term of weight 2, against Fujimoto and Gu's normalised Q
+term) in place of random warm-up steps; actor learning rate 1e-4; exploration noise 0.1 of
+the half-range; evaluations (8 episodes) every 2,500 steps on training scenes (held-out scenes
+are for ``scancloud evaluate`` alone). Chosen on 100 training scenes among the runs listed in
+``docs/adaptive.md``. Without demonstrations (``demo_steps=0``) a plain actor learnt from
+random exploration alone never beat a random walk."""
+
+
+PAPER_ACTOR: dict[str, object] = {"base_policy": "", "bc_weight": 0.4, "actor_lr": 1e-3}
+"""Overrides of :data:`POLICY_CONFIG` that give the paper's actor, a plain MLP (no residual
+base), with the behaviour cloning it was trained with before the residual actor; the
+reproduction (:mod:`scancloud.reproduction`) trains this one."""
 
 
 def train_survey_policy(
@@ -79,6 +93,8 @@ def train_survey_policy(
         raise ValueError("DDPG trains on the training scenes only (split='train')")
     make_env = partial(SurveyEnv, env_config, classifier, analysis)
     env, eval_env = make_env(), make_env()
+    if cfg.base_policy == FRONTIER_BASE and not cfg.base_args:
+        cfg = replace(cfg, base_args=frontier_config(env).to_dict())
     return train(
         cfg,
         env,

@@ -20,7 +20,7 @@ import numpy as np
 from scancloud.analysis import AnalysisConfig, ClassifierLike
 from scancloud.ddpg import History, evaluate_policy
 from scancloud.env import EnvConfig, SurveyEnv
-from scancloud.survey_training import train_survey_policy
+from scancloud.survey_training import PAPER_ACTOR, train_survey_policy
 
 SMOOTH_EVALS = 3
 """Evaluations in the trailing mean that smooths a curve before its settling step."""
@@ -175,6 +175,7 @@ def convergence_run(
         eval_episodes=0,
         demo_steps=demo_steps,
         pretrain_updates=pretrain_updates,
+        **PAPER_ACTOR,
     )
     run.wall_s = time.perf_counter() - started
     for md, curve in run.returns.items():

@@ -20,7 +20,7 @@ from scancloud.reproduction.convergence import medium_env
 from scancloud.rewards import RewardWeights
 from scancloud.survey_eval import evaluate_policies, held_out_seeds
 from scancloud.survey_policies import ActorPolicy, LawnmowerPolicy, SurveyPolicy
-from scancloud.survey_training import train_survey_policy
+from scancloud.survey_training import PAPER_ACTOR, train_survey_policy
 
 REWARD_CHOICES: dict[str, tuple[float, float, float]] = {
     "amplitude": (1.0, 0.0, 0.0),
@@ -106,6 +106,7 @@ def reward_choice_table(
             eval_episodes=FINAL_EVAL_EPISODES,
             demo_steps=demo_steps,
             pretrain_updates=pretrain_updates,
+            **PAPER_ACTOR,
         )
         policies[choice] = ActorPolicy(history.agent)
         result.final_eval_return[choice] = (

@@ -8,6 +8,7 @@ import numpy as np
 
 from scancloud.ddpg import DDPGAgent
 from scancloud.env import TEST_SEED_STRIDE, SurveyEnv
+from scancloud.survey_training import FRONTIER_BASE
 from tests.conftest import run_cli
 
 
@@ -40,6 +41,9 @@ def test_train_then_evaluate(tmp_path) -> None:
     text = (reports / "policy_training.md").read_text()
     assert "scancloud train --steps 400 --seed 3 --demo-steps 300 --pretrain 50" in text
     assert len(figures["demo_returns"]) >= 2 and len(figures["pretrain_bc_losses"]) == 10
+    # the shipped configuration's residual actor: the heading is the frontier survey's
+    assert agent.cfg.base_policy == FRONTIER_BASE and agent.cfg.residual_scale[0] == 0.0
+    assert "at most 0 (heading), 0.5 (speed), 0.5 (stacks) of the action's half-range" in text
 
     report = tmp_path / "evaluation.md"
     out = run_cli("evaluate", "--scenes", "2", "--checkpoint", str(actor), "--report", str(report))
