@@ -2,9 +2,11 @@
 
 The server is the real process (``python -m service.policy.main``: uvicorn with uvloop and
 httptools, on a free 127.0.0.1 port, the default settings: CPU, one torch thread) on a
-checkpoint made here: an untrained DDPG agent of the default configuration (hidden 256, 256)
-over the spaces of :class:`scancloud.env.SurveyEnv` (160 observation values, 3 actions). The
-weights do not change the work, so an untrained actor costs what a trained one does.
+checkpoint made here: an untrained DDPG agent of the shipped configuration
+(:data:`scancloud.survey_training.POLICY_CONFIG`: the residual actor, hidden 256, 256, on the
+frontier survey's base) over the spaces of :class:`scancloud.env.SurveyEnv` (160 observation
+values, 3 actions). The weights do not change the work, so an untrained actor costs what a
+trained one does.
 
 Measured from this process with one keep-alive httpx client, bodies encoded beforehand (the
 figures are the server's and the transport's, not the client's JSON encoding):
@@ -61,15 +63,20 @@ def survey_checkpoint(path: Path, seed: int = 0) -> tuple[np.ndarray, np.ndarray
     The spaces are built as :class:`scancloud.env.SurveyEnv` builds them, without loading its
     classifier.
     """
+    from dataclasses import replace
+
     from gymnasium import spaces
 
-    from scancloud.ddpg import DDPGAgent, DDPGConfig
+    from scancloud.ddpg import DDPGAgent
     from scancloud.env import EnvConfig
+    from scancloud.frontier import FrontierConfig
     from scancloud.observation import observation_bounds
+    from scancloud.survey_training import POLICY_CONFIG
 
     low, high = observation_bounds(EnvConfig().observation)
+    cfg = replace(POLICY_CONFIG, device="cpu", base_args=FrontierConfig().to_dict())
     agent = DDPGAgent(
-        DDPGConfig(device="cpu"),
+        cfg,
         spaces.Box(low, high, dtype=np.float32),
         spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32),
         seed=seed,
@@ -162,7 +169,9 @@ def main(console: Console, quick: bool = False) -> dict:
                 model = http.get("/v1/policy").json()
             console.print(
                 f"policy server: {server.url}, ready in {started:.1f} s; untrained actor "
-                f"{model['hidden']} over SurveyEnv's spaces ({low.size} observation values, "
+                f"{model['hidden']}"
+                + (f" on the base {model['base_policy']}" if model.get("base_policy") else "")
+                + f" over SurveyEnv's spaces ({low.size} observation values, "
                 f"3 actions), model {model['model_version']}, device {model['device']}, "
                 f"{model['torch_threads']} torch thread(s)",
                 soft_wrap=True,

@@ -92,12 +92,11 @@ class FrontierConfig:
 def _median_of_covered(level: torch.Tensor, covered: torch.Tensor) -> torch.Tensor:
     """Per row, numpy's median of ``level`` where ``covered`` (mean of the two middle values
     of an even count), 0 where nothing is covered."""
-    k = covered.sum(dim=1)
+    k = covered.sum(dim=1, keepdim=True)
     ordered = torch.sort(torch.where(covered, level, torch.inf), dim=1).values
-    lo = ((k - 1).clamp_min(0) // 2).unsqueeze(1)
-    hi = (k // 2).clamp_max(level.shape[1] - 1).unsqueeze(1)
-    median = 0.5 * (ordered.gather(1, lo) + ordered.gather(1, hi)).squeeze(1)
-    return torch.where(k > 0, median, torch.zeros_like(median))
+    middle = torch.cat([(k - 1).clamp_min(0) // 2, (k // 2).clamp_max(level.shape[1] - 1)], 1)
+    median = ordered.gather(1, middle).mean(dim=1)
+    return torch.where(k[:, 0] > 0, median, 0.0)
 
 
 class FrontierSurvey(nn.Module):
@@ -126,6 +125,8 @@ class FrontierSurvey(nn.Module):
         cy, cx = torch.meshgrid(centres, centres, indexing="ij")  # [iy, ix], as the map
         self.register_buffer("cx", cx.reshape(-1), persistent=False)
         self.register_buffer("cy", cy.reshape(-1), persistent=False)
+        self.lines = max(1, round(cfg.area_height_m / n / cfg.line_spacing_m))  # per cell
+        self.stacks = -1.0 if cfg.max_stacks > 1 else 0.0  # one stack
 
     def target_cells(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Column and row (int64, (batch,)) of the cell each observation's survey heads for.
@@ -135,50 +136,54 @@ class FrontierSurvey(nn.Module):
         obs : torch.Tensor
             Observations, (batch, observation size).
         """
+        best = self._best_cell(obs.to(torch.float64))
+        n = self.cfg.map_cells
+        return best % n, best // n
+
+    def _best_cell(self, o: torch.Tensor) -> torch.Tensor:
+        """Flat index (row-major, as the map) of the best-scoring cell; ``o`` in float64."""
         c = self.cfg
         n = c.map_cells
-        o = obs.to(torch.float64)
         coverage = o[:, self.coverage]
-        level = o[:, self.level].reshape(-1, 1, n, n)
-        near = nn.functional.max_pool2d(level, 3, stride=1, padding=1).reshape(-1, n * n)
-        floor = _median_of_covered(level.reshape(-1, n * n), coverage > 0).unsqueeze(1)
-        interest = ((near - floor) / (1.0 - floor).clamp_min(1e-6)).clamp(0.0, 1.0)
-        xy = o[:, self.cart.start : self.cart.start + 2]
-        d = torch.hypot(self.cx - xy[:, :1], self.cy - xy[:, 1:])
-        score = (1.0 - coverage) * (c.base + interest**c.exponent) / (c.distance_offset + d)
-        best = torch.argmax(score, dim=1)
-        return best % n, best // n
+        level = o[:, self.level]
+        near = nn.functional.max_pool2d(level.view(-1, 1, n, n), 3, stride=1, padding=1)
+        floor = _median_of_covered(level, coverage > 0).unsqueeze(1)
+        interest = ((near.view(-1, n * n) - floor) / (1.0 - floor).clamp_min(1e-6)).clamp(0, 1)
+        d = torch.hypot(
+            self.cx - o[:, self.cart.start, None], self.cy - o[:, self.cart.start + 1, None]
+        )
+        if c.exponent != 1.0:
+            interest = interest**c.exponent
+        score = (1.0 - coverage) * (c.base + interest) / (c.distance_offset + d)
+        return torch.argmax(score, dim=1)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Actions in ``[-1, 1]^3`` (float32, (batch, 3)): heading / pi, speed, stacks."""
         c = self.cfg
         n = c.map_cells
         o = obs.to(torch.float64)
-        ix, iy = self.target_cells(obs)
+        best = self._best_cell(o)
+        ix, iy = best % n, best // n
         w, h = c.area_width_m, c.area_height_m
-        cart = o[:, self.cart]
-        x = (cart[:, 0] + 1.0) / 2.0 * w  # area-relative metres
-        y = (cart[:, 1] + 1.0) / 2.0 * h
+        start = self.cart.start
+        x = (o[:, start] + 1.0) * (0.5 * w)  # area-relative metres
+        y = (o[:, start + 1] + 1.0) * (0.5 * h)
         x0, x1 = ix * w / n, (ix + 1) * w / n
-        coverage = o[:, self.coverage].gather(1, (iy * n + ix).unsqueeze(1)).squeeze(1)
-        lines = max(1, round(h / n / c.line_spacing_m))
-        k = torch.clamp((coverage * lines).floor(), max=lines - 1)
-        line_y = iy * h / n + (k + 0.5) * c.line_spacing_m
+        coverage = o[:, self.coverage].gather(1, best.unsqueeze(1)).squeeze(1)
+        k = (coverage * self.lines).floor().clamp_max(self.lines - 1)
+        dy = iy * h / n + (k + 0.5) * c.line_spacing_m - y  # to the cell's current line
         lo, hi = c.speed_min_m_per_s, c.speed_max_m_per_s
-        dy = line_y - y
         off_line = dy.abs() > 0.5 * lo * c.step_s
-        # along x: toward the cell, else on through it, turning at its far edge
-        east = torch.where(x < x0, True, torch.where(x > x1, False, cart[:, 2] >= 0))
+        # along x: east toward a cell to the east, on through the cell, turning at its far edge
         inside = (x >= x0) & (x <= x1)
-        at_edge = inside & ((torch.where(east, x1, x0) - x).abs() < 1e-6)
-        east = torch.where(at_edge, ~east, east)
-        heading = torch.where(east, 0.0, 1.0)  # heading / pi
-        speed = torch.full_like(x, hi)
-        heading = torch.where(off_line, torch.where(dy >= 0, 0.5, -0.5), heading)
-        speed = torch.where(off_line, (dy.abs() / c.step_s).clamp(lo, hi), speed)
-        v = torch.zeros_like(speed) if hi == lo else 2.0 * (speed - lo) / (hi - lo) - 1.0
-        stacks = torch.full_like(x, -1.0 if c.max_stacks > 1 else 0.0)
-        return torch.stack([heading, v, stacks], dim=1).clamp(-1.0, 1.0).to(torch.float32)
+        east = (x < x0) | (inside & (o[:, start + 2] >= 0))
+        edge = torch.where(east, x1, x0)
+        east = east ^ (inside & ((edge - x).abs() < 1e-6))
+        heading = torch.where(off_line, (dy >= 0).double() - 0.5, (~east).double())
+        speed = torch.where(off_line, (dy.abs() / c.step_s).clamp(lo, hi), hi)
+        v = 2.0 * (speed - lo) / (hi - lo) - 1.0 if hi > lo else torch.zeros_like(speed)
+        out = torch.stack([heading, v, torch.full_like(v, self.stacks)], dim=1)
+        return out.clamp(-1.0, 1.0).to(torch.float32)
 
 
 def frontier_action(survey: FrontierSurvey, obs: np.ndarray) -> np.ndarray:
