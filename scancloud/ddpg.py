@@ -294,14 +294,20 @@ class Actor(nn.Module):
         scale = scale.expand(low.shape).clone()
         self.register_buffer("residual_scale", scale, persistent=False)  # from the config
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Actions, float32 (n, action_dim), within the bounds, for ``obs`` (n, obs_dim)."""
+    def forward(self, obs: torch.Tensor, base_action: torch.Tensor | None = None) -> torch.Tensor:
+        """Actions, float32 (n, action_dim), within the bounds, for ``obs`` (n, obs_dim).
+
+        ``base_action``: a residual actor's base actions for ``obs``, when already computed
+        (the base depends on the observation alone).
+        """
         out = torch.tanh(self.net(obs)) * self.action_scale
         if self.base is None:
             return out + self.action_bias
         low = self.action_bias - self.action_scale
         high = self.action_bias + self.action_scale
-        action = self.base(obs) + self.residual_scale * out
+        if base_action is None:
+            base_action = self.base(obs)
+        action = base_action + self.residual_scale * out
         # clipped to the bounds, with the gradient of the unclipped sum: a hard clip's zero
         # gradient would leave a correction that once overshot a bound there for good
         return action + (torch.clamp(action, low, high) - action).detach()
@@ -541,8 +547,10 @@ class DDPGAgent:
         obs, actions, rewards, next_obs, terminated = (
             torch.as_tensor(x, device=self.device) for x in batch
         )
+        label_obs = None if labels is None else torch.as_tensor(labels.obs, device=self.device)
+        base, base_next, base_labels = self._base_actions(obs, next_obs, label_obs)
         with torch.no_grad():
-            next_q = ln.critic_target(next_obs, ln.actor_target(next_obs))
+            next_q = ln.critic_target(next_obs, ln.actor_target(next_obs, base_next))
             y = rewards + self.cfg.gamma * (1.0 - terminated) * next_q
         q = ln.critic(obs, actions)
         critic_loss = torch.mean((q - y) ** 2)
@@ -550,7 +558,7 @@ class DDPGAgent:
         critic_loss.backward()
         ln.critic_opt.step()
 
-        mu = self.actor(obs)
+        mu = self.actor(obs, base)
         q_mu = ln.critic(obs, mu)
         actor_loss = -q_mu.mean()
         extra: dict[str, float] = {}
@@ -561,10 +569,10 @@ class DDPGAgent:
                 bc_obs, bc_actions = obs[-n_demo:], actions[-n_demo:]
                 bc_mu, bc_q_mu = mu[-n_demo:], q_mu[-n_demo:]
             else:
-                bc_obs, bc_actions = (
-                    torch.as_tensor(x, device=self.device) for x in (labels.obs, labels.actions)
-                )
-                bc_mu = self.actor(bc_obs)
+                assert label_obs is not None
+                bc_obs = label_obs
+                bc_actions = torch.as_tensor(labels.actions, device=self.device)
+                bc_mu = self.actor(bc_obs, base_labels)
                 bc_q_mu = ln.critic(bc_obs, bc_mu)
             with torch.no_grad():
                 keep = (ln.critic(bc_obs, bc_actions) > bc_q_mu).float()
@@ -586,6 +594,18 @@ class DDPGAgent:
             "actor_loss": float(actor_loss.detach()),
             "q": float(q.detach().mean()),
         } | extra
+
+    def _base_actions(
+        self, obs: torch.Tensor, next_obs: torch.Tensor, label_obs: torch.Tensor | None
+    ) -> tuple[torch.Tensor | None, ...]:
+        """A residual actor's base actions for an update's three batches, in one call of the
+        base (its cost is per call more than per row); Nones for a plain actor."""
+        if self.actor.base is None:
+            return None, None, None
+        parts = [obs, next_obs] + ([] if label_obs is None else [label_obs])
+        with torch.no_grad():
+            out = torch.split(self.actor.base(torch.cat(parts)), [len(p) for p in parts])
+        return out[0], out[1], (out[2] if label_obs is not None else None)
 
     def state_dict(self) -> dict[str, Any]:
         """The checkpoint dict: format, version, config, space bounds, weights, optimisers.

@@ -4,16 +4,17 @@ batched form, and the residual actor built on it."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import torch
 
-from scancloud.ddpg import DDPGAgent, DDPGConfig
+from scancloud.ddpg import DDPGAgent, DDPGConfig, Transitions
 from scancloud.env import EnvConfig, SurveyEnv, decode_action
 from scancloud.frontier import FrontierSurvey
 from scancloud.observation import ObservationConfig, observation_layout, observation_size
 from scancloud.survey_policies import FrontierPolicy, frontier_config, frontier_target
-from scancloud.survey_training import FRONTIER_BASE
+from scancloud.survey_training import FRONTIER_BASE, POLICY_CONFIG
 
 CFG = ObservationConfig(map_cells=4)
 LAY = observation_layout(CFG)
@@ -127,3 +128,32 @@ def test_a_residual_actor_on_the_frontier_base_is_the_survey_plus_its_correction
         obs, _, terminated, truncated, _ = env.step(agent.act(obs))
         if terminated or truncated:
             break
+
+
+def test_an_update_computes_the_base_once_and_learns_as_per_batch_calls_would() -> None:
+    env = SurveyEnv(EnvConfig(split="test"))
+    env.reset(seed=0, options={"scene_seed": 20})
+    cfg = replace(
+        POLICY_CONFIG, hidden=(32, 32), device="cpu", base_args=frontier_config(env).to_dict()
+    )
+    rng = np.random.default_rng(0)
+    low, high = env.observation_space.low, env.observation_space.high
+
+    def batch(n: int) -> Transitions:
+        return Transitions(
+            rng.uniform(low, high, (n, low.size)).astype(np.float32),
+            rng.uniform(-1, 1, (n, 3)).astype(np.float32),
+            rng.normal(size=n).astype(np.float32),
+            rng.uniform(low, high, (n, low.size)).astype(np.float32),
+            np.zeros(n, np.float32),
+        )
+
+    one_call, per_batch = (
+        DDPGAgent(cfg, env.observation_space, env.action_space, seed=1) for _ in range(2)
+    )
+    per_batch._base_actions = lambda *batches: (None, None, None)  # each forward calls the base
+    for _ in range(10):
+        b, d, labels = batch(16), batch(16), batch(16)
+        assert one_call.update(b, d, labels=labels) == per_batch.update(b, d, labels=labels)
+    for p, q in zip(one_call.actor.parameters(), per_batch.actor.parameters(), strict=True):
+        assert torch.equal(p, q)
