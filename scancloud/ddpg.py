@@ -283,7 +283,7 @@ class Actor(nn.Module):
         self.register_buffer("action_scale", (high - low) / 2)
         self.register_buffer("action_bias", (high + low) / 2)
         if base is not None and any(p.requires_grad for p in base.parameters()):
-            raise ValueError("a residual actor's base policy has no trainable parameters")
+            raise ValueError("a residual actor's base policy must have no trainable parameters")
         self.base = base
         scale = torch.as_tensor(residual_scale, dtype=torch.float32).reshape(-1)
         if scale.numel() not in (1, low.numel()) or torch.any(scale < 0):

@@ -109,8 +109,8 @@ class FrontierSurvey(nn.Module):
 
     Notes
     -----
-    Computed in float64, so that near ties between cells are broken as a numpy version of
-    the rule would break them; the returned actions are float32.
+    Computed in float64 from the float32 observation (the first of equally scored cells wins,
+    as ``argmax`` breaks ties); the returned actions are float32.
     """
 
     def __init__(self, cfg: FrontierConfig) -> None:

@@ -136,7 +136,9 @@ class RandomWalkPolicy:
         return a
 
 
-def frontier_config(env: SurveyEnv, line_spacing_m: float = 0.25, **score: float) -> FrontierConfig:
+def frontier_config(
+    env: SurveyEnv, line_spacing_m: float = FrontierConfig.line_spacing_m, **score: float
+) -> FrontierConfig:
     """The :class:`~scancloud.frontier.FrontierConfig` of ``env`` (its scene's area, once
     reset, else its scene distribution's; its speeds, step, stacks and observation layout),
     with the survey's line spacing and score."""
@@ -198,8 +200,8 @@ def frontier_target(
     )
     with torch.no_grad():
         ix, iy = survey.target_cells(torch.as_tensor(np.ravel(obs)).unsqueeze(0))
-    n = cfg.map_cells
-    return (int(ix[0]) + 0.5) / n * 2.0 - 1.0, (int(iy[0]) + 0.5) / n * 2.0 - 1.0
+    cell = int(iy[0]) * cfg.map_cells + int(ix[0])
+    return float(survey.cx[cell]), float(survey.cy[cell])
 
 
 class FrontierPolicy:
