@@ -443,6 +443,9 @@ def train_classifier(
     sweep_epochs: Annotated[
         int | None, typer.Option(help="epochs of the grid sides other than --m")
     ] = 12,
+    members: Annotated[
+        int, typer.Option(min=1, help="networks averaged in the checkpoint (the sweep: one)")
+    ] = 1,
     workers: Annotated[int, typer.Option(help="processes simulating the clouds")] = 2,
     seed: Annotated[int, typer.Option(help="seed of the data and the training")] = 1,
     checkpoint: Annotated[Path, typer.Option(help="checkpoint to write")] = Path(
@@ -460,6 +463,7 @@ def train_classifier(
     command = (
         f"scancloud train-classifier --per-cell {per_cell} --ms {ms} --m {m} --epochs {epochs} "
         + (f"--sweep-epochs {sweep_epochs} " if sweep_epochs else "")
+        + (f"--members {members} " if members > 1 else "")
         + f"--seed {seed}"
     )
     run_training(
@@ -475,6 +479,7 @@ def train_classifier(
         data,
         command,
         sweep_epochs,
+        members,
     )
 
 

@@ -16,8 +16,10 @@ from rich.table import Table
 from scancloud.classifier import SHAPES, save_checkpoint
 from scancloud.classifier_training import (
     MATERIAL_NAMES,
+    POINT_BANDS,
     Evaluation,
     TrainConfig,
+    band_name,
     evaluate,
     train_classifier,
 )
@@ -48,6 +50,7 @@ def report_markdown(
     """The Markdown report of one run (the main grid side in detail, accuracy against m)."""
     ev = evals[main_m]
     names = [str(s) for s in SHAPES]
+    band_names = [band_name(b) for b in POINT_BANDS]
     lines = [
         "# Shape and material classifier: held-out report",
         "",
@@ -63,6 +66,13 @@ def report_markdown(
             f" (the other grid sides of the sweep: {sweep_epochs})."
             if sweep_epochs and sweep_epochs != train_cfg.epochs
             else "."
+        )
+        + (
+            f" The checkpoint averages {train_cfg.members} networks trained apart (seeds "
+            f"{train_cfg.seed} to {train_cfg.seed + train_cfg.members - 1}); the sweep's "
+            "are single networks."
+            if train_cfg.members > 1
+            else ""
         ),
         "",
         "Accuracy counts clouds with no object and objects that left at least 8 echo points;",
@@ -91,6 +101,20 @@ def report_markdown(
         f"- median depth error (object's top): {_pct(ev.depth_rel_err_median)}; by medium: "
         + ", ".join(f"{k} {_pct(v)}" for k, v in ev.depth_rel_err_by_medium.items()),
         f"- median straight-pipe orientation error: {ev.pipe_azimuth_err_median_deg:.1f} deg",
+        "",
+        "Shape accuracy, full coverage, by the points in the cloud (clouds scored in brackets):",
+        "",
+        "| medium | " + " | ".join(f"{b} points" for b in band_names) + " |",
+        "|---" * (len(band_names) + 1) + "|",
+        *(
+            f"| {name} | "
+            + " | ".join(
+                f"{_pct(ev.accuracy_full_by_points[name][b])} ({ev.count_full_by_points[name][b]})"
+                for b in band_names
+            )
+            + " |"
+            for name in data_cfg.media
+        ),
         "",
         "Confusion (full coverage; rows true, columns predicted):",
         *_matrix(names, ev.confusion),
@@ -128,11 +152,13 @@ def run_training(
     data_path: Path | None,
     command: str,
     sweep_epochs: int | None = None,
+    members: int = 1,
 ) -> dict[int, Evaluation]:
     """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
 
-    The checkpoint's grid side ``main_m`` trains for ``epochs``; the other sides of the
-    accuracy-against-m sweep for ``sweep_epochs`` (``epochs`` when None).
+    The checkpoint's grid side ``main_m`` trains ``members`` networks for ``epochs`` each;
+    the other sides of the accuracy-against-m sweep one network for ``sweep_epochs``
+    (``epochs`` when None).
     """
     started = time.perf_counter()
     if main_m not in ms:
@@ -148,14 +174,14 @@ def run_training(
             data = make_dataset(data_cfg, workers, lambda k: bar.update(task, completed=k))
         if data_path is not None:
             data.save(str(data_path))
-    train_cfg = TrainConfig(epochs=epochs, seed=seed)
-    sweep_cfg = dataclasses.replace(train_cfg, epochs=sweep_epochs or epochs)
+    train_cfg = TrainConfig(epochs=epochs, seed=seed, members=members)
+    sweep_cfg = dataclasses.replace(train_cfg, epochs=sweep_epochs or epochs, members=1)
     evals: dict[int, Evaluation] = {}
     # the checkpoint's grid side first, then the others: the report is rewritten after each
     for m in (main_m, *(k for k in data_cfg.ms if k != main_m)):
         cfg = train_cfg if m == main_m else sweep_cfg
         with Progress(console=console) as bar:
-            task = bar.add_task(f"training m = {m}", total=cfg.epochs)
+            task = bar.add_task(f"training m = {m}", total=cfg.epochs * cfg.members)
 
             def tick(epoch: int, loss: float, acc: float, bar=bar, task=task) -> None:
                 bar.update(task, completed=epoch)

@@ -5,14 +5,17 @@ In the spirit of 3DmFV-Net (Ben-Shabat et al., 2018): inception blocks of parall
 fully connected heads. Two heads share the trunk: the shape class (:data:`SHAPES`) and the
 object's material (:data:`MATERIALS`, trained only on clouds that hold an object). A few
 scalar features (the RoI's depth and extent, the medium's loss) join the trunk before the
-heads. Checkpoints are single files holding the configuration, the class lists, the weights
-and a format version (:func:`save_checkpoint`, :func:`load_checkpoint`).
+heads. Several networks of one configuration, trained apart, make an :class:`EnsembleNet`
+whose probabilities are the mean of theirs. Checkpoints are single files holding the
+configuration, the number of members, the class lists, the weights and a format version
+(:func:`save_checkpoint`, :func:`load_checkpoint`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -132,6 +135,34 @@ class SignatureNet(nn.Module):
         return self.shape_head(h), self.material_head(h)
 
 
+class EnsembleNet(nn.Module):
+    """Networks of one configuration whose shape and material probabilities are averaged.
+
+    :meth:`forward` returns the logarithm of the members' mean probabilities, so that a
+    softmax of its output (what :class:`Classifier` applies) is exactly that mean.
+    """
+
+    def __init__(self, members: list[SignatureNet]) -> None:
+        super().__init__()
+        if not members:
+            raise ValueError("an ensemble needs at least one network")
+        configs = {m.config for m in members}
+        if len(configs) != 1:
+            raise ValueError(f"the members' configurations differ: {sorted(map(str, configs))}")
+        self.members = nn.ModuleList(members)
+        self.config = members[0].config
+
+    def forward(
+        self, signature: torch.Tensor, scalars: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Log mean shape and material probabilities, each (batch, classes)."""
+        outs = [m(signature, scalars) for m in self.members]
+        k = math.log(len(outs))
+        shape = torch.logsumexp(torch.stack([torch.log_softmax(o[0], 1) for o in outs]), 0)
+        material = torch.logsumexp(torch.stack([torch.log_softmax(o[1], 1) for o in outs]), 0)
+        return shape - k, material - k
+
+
 @dataclass(frozen=True)
 class Prediction:
     """One cloud's classification.
@@ -184,7 +215,10 @@ class Classifier:
     """A trained :class:`SignatureNet` in evaluation mode, for one cloud or a batch."""
 
     def __init__(
-        self, net: SignatureNet, device: str | torch.device = "cpu", mirror_average: bool = True
+        self,
+        net: SignatureNet | EnsembleNet,
+        device: str | torch.device = "cpu",
+        mirror_average: bool = True,
     ) -> None:
         self.net = net.to(device).eval()
         self.device = torch.device(device)
@@ -236,12 +270,18 @@ class Classifier:
         )
 
 
-def save_checkpoint(path: Path, net: SignatureNet, extra: dict[str, Any] | None = None) -> None:
-    """Write the network, its configuration and class lists to one file (atomic rename)."""
+def save_checkpoint(
+    path: Path, net: SignatureNet | EnsembleNet, extra: dict[str, Any] | None = None
+) -> None:
+    """Write the network (or ensemble), its configuration and class lists to one file.
+
+    The file is written beside the target and renamed onto it, so a reader never sees half.
+    """
     payload = {
         "format": CHECKPOINT_FORMAT,
         "kind": "scancloud.classifier",
         "config": dataclasses.asdict(net.config),
+        "members": len(net.members) if isinstance(net, EnsembleNet) else 0,
         "shapes": [str(s) for s in SHAPES],
         "materials": [m.value for m in MATERIALS],
         "state_dict": net.state_dict(),
@@ -256,6 +296,8 @@ def save_checkpoint(path: Path, net: SignatureNet, extra: dict[str, Any] | None 
 
 def load_checkpoint(path: Path, device: str | torch.device = "cpu") -> tuple[Classifier, dict]:
     """Read a checkpoint of :func:`save_checkpoint`; returns the classifier and its ``extra``.
+
+    A checkpoint without a ``members`` entry (written before ensembles) holds one network.
 
     Raises
     ------
@@ -276,7 +318,13 @@ def load_checkpoint(path: Path, device: str | torch.device = "cpu") -> tuple[Cla
         m.value for m in MATERIALS
     ]:
         raise ValueError(f"{path} was trained on other classes than this version's")
-    net = SignatureNet(ClassifierConfig(**payload["config"]))
+    config = ClassifierConfig(**payload["config"])
+    members = int(payload.get("members", 0))
+    net: SignatureNet | EnsembleNet = (
+        EnsembleNet([SignatureNet(config) for _ in range(members)])
+        if members
+        else SignatureNet(config)
+    )
     try:
         net.load_state_dict(payload["state_dict"])
     except RuntimeError as exc:

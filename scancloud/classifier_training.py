@@ -16,18 +16,27 @@ import numpy as np
 import torch
 from torch import nn
 
-from scancloud.classifier import MATERIALS, SHAPES, Classifier, ClassifierConfig, SignatureNet
+from scancloud.classifier import (
+    MATERIALS,
+    SHAPES,
+    Classifier,
+    ClassifierConfig,
+    EnsembleNet,
+    SignatureNet,
+)
 from scancloud.fisher import mirror_channels
 from scancloud.scene import ShapeClass
 from scancloud.shape_data import Dataset
 
 NONE_INDEX = SHAPES.index(ShapeClass.NONE)
+POINT_BANDS: tuple[tuple[int, int], ...] = ((0, 100), (100, 300), (300, 1_000_000_000))
+"""Bands of a cloud's point count for the accuracy by signal strength (lower bound included)."""
 PIPE_INDEX = SHAPES.index(ShapeClass.PIPE)
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Optimisation of :func:`train_classifier`."""
+    """Optimisation of :func:`train_classifier` (``members``: networks averaged)."""
 
     epochs: int = 40
     batch_size: int = 64
@@ -36,6 +45,7 @@ class TrainConfig:
     material_weight: float = 1.0
     mirror: bool = True
     test_share: float = 0.2
+    members: int = 1
     seed: int = 0
     net: ClassifierConfig = field(default_factory=ClassifierConfig)
 
@@ -64,8 +74,9 @@ class Mirror:
 
 @dataclass
 class History:
-    """Loss and held-out accuracy per epoch."""
+    """Loss and held-out accuracy per epoch (of each member in turn)."""
 
+    member: list[int] = field(default_factory=list)
     loss: list[float] = field(default_factory=list)
     test_accuracy: list[float] = field(default_factory=list)
 
@@ -101,7 +112,12 @@ def train_classifier(
     cfg: TrainConfig | None = None,
     progress: Callable[[int, float, float], None] | None = None,
 ) -> tuple[Classifier, History, np.ndarray]:
-    """Train a :class:`SignatureNet` on the ``m`` signatures of ``data``.
+    """Train a :class:`SignatureNet` (or ``cfg.members`` of them) on the ``m`` signatures.
+
+    Every member sees the same training split; member ``k`` draws its initial weights,
+    dropout, batch order and mirrors from seed ``cfg.seed + k`` (member 0 is the single
+    network of ``members=1``). With several members the classifier is their
+    :class:`~scancloud.classifier.EnsembleNet`.
 
     Parameters
     ----------
@@ -112,7 +128,9 @@ def train_classifier(
     cfg : TrainConfig, optional
         Optimisation (defaults when None).
     progress : callable, optional
-        ``progress(epoch, loss, test_accuracy)`` after each epoch.
+        ``progress(epoch, loss, test_accuracy)`` after each epoch of each member, ``epoch``
+        counting on across members (``members * epochs`` in all); the accuracy is the
+        member's alone, without mirror averaging.
 
     Returns
     -------
@@ -120,30 +138,66 @@ def train_classifier(
         The trained classifier (evaluation mode), its history and the held-out indices.
     """
     cfg = cfg or TrainConfig()
-    torch.manual_seed(cfg.seed)
     dev = device()
     train_idx, test_idx = split(data, cfg.test_share, cfg.seed)
     shape, material = trained_labels(data)
     x = torch.as_tensor(data.signatures[m], dtype=torch.float32)
     s = torch.as_tensor(data.scalars, dtype=torch.float32)
-    ys, ym = torch.as_tensor(shape), torch.as_tensor(material)
     net_cfg = ClassifierConfig(
         **{**cfg.net.__dict__, "m": m, "in_channels": x.shape[1], "n_scalars": s.shape[1]}
     )
+    history = History()
+    nets = []
+    for k in range(cfg.members):
+
+        def tick(epoch: int, loss: float, acc: float, k: int = k) -> None:
+            history.member.append(k)
+            history.loss.append(loss)
+            history.test_accuracy.append(acc)
+            if progress:
+                progress(k * cfg.epochs + epoch, loss, acc)
+
+        nets.append(
+            _train_network(
+                (x, s, torch.as_tensor(shape), torch.as_tensor(material)),
+                (train_idx, test_idx),
+                net_cfg,
+                cfg,
+                cfg.seed + k,
+                tick,
+            )
+        )
+    net = nets[0] if cfg.members == 1 else EnsembleNet(nets)
+    return Classifier(net, dev), history, test_idx
+
+
+def _train_network(
+    tensors: tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor],
+    indices: tuple[np.ndarray, np.ndarray],
+    net_cfg: ClassifierConfig,
+    cfg: TrainConfig,
+    seed: int,
+    tick: Callable[[int, float, float], None],
+) -> SignatureNet:
+    """One network of :func:`train_classifier` (signatures, scalars, shape and material)."""
+    x, s, ys, ym = tensors
+    train_idx, test_idx = indices
+    dev = device()
+    torch.manual_seed(seed)
     net = SignatureNet(net_cfg)
-    mean = s[train_idx].mean(0)
-    std = s[train_idx].std(0).clamp_min(1e-3)
-    net.scalar_mean.copy_(mean)
-    net.scalar_std.copy_(std)
-    net.to(dev)
+    net.scalar_mean.copy_(s[train_idx].mean(0))
+    net.scalar_std.copy_(s[train_idx].std(0).clamp_min(1e-3))
+    # channels-last 3-D convolutions run about a fifth faster on the CPU (same results)
+    layout = torch.channels_last_3d
+    net.to(dev, memory_format=layout)
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps = cfg.epochs * math.ceil(train_idx.size / cfg.batch_size)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=max(steps, 1))
     ce_shape = nn.CrossEntropyLoss()
     ce_material = nn.CrossEntropyLoss(ignore_index=-1)
-    gen = torch.Generator().manual_seed(cfg.seed)
-    history = History()
+    gen = torch.Generator().manual_seed(seed)
     mirror = Mirror(dev) if cfg.mirror else None
+    monitor = Classifier(net, dev, mirror_average=False)
     for epoch in range(cfg.epochs):
         net.train()
         order = torch.as_tensor(train_idx)[torch.randperm(train_idx.size, generator=gen)]
@@ -155,7 +209,7 @@ def train_classifier(
             xb = x[b].to(dev)
             if mirror is not None:
                 xb = mirror(xb, gen)
-            shape_logits, material_logits = net(xb, s[b].to(dev))
+            shape_logits, material_logits = net(xb.contiguous(memory_format=layout), s[b].to(dev))
             loss = ce_shape(shape_logits, ys[b].to(dev))
             tm = ym[b].to(dev)
             if (tm >= 0).any():
@@ -166,16 +220,13 @@ def train_classifier(
             sched.step()
             total += float(loss.detach()) * b.numel()
             count += b.numel()
-        clf = Classifier(net, dev)
+        net.eval()
         acc = float("nan")
         if test_idx.size:
-            ps, _ = clf.probabilities(data.signatures[m][test_idx], data.scalars[test_idx])
-            acc = float((ps.argmax(1) == shape[test_idx]).mean())
-        history.loss.append(total / max(count, 1))
-        history.test_accuracy.append(acc)
-        if progress:
-            progress(epoch + 1, history.loss[-1], acc)
-    return Classifier(net, dev), history, test_idx
+            ps, _ = monitor.probabilities(x[test_idx].numpy(), s[test_idx].numpy())
+            acc = float((ps.argmax(1) == ys[test_idx].numpy()).mean())
+        tick(epoch + 1, total / max(count, 1), acc)
+    return net.to(memory_format=torch.contiguous_format).eval()
 
 
 @dataclass(frozen=True)
@@ -195,6 +246,16 @@ class Evaluation:
     roi_by_medium: dict[str, dict[str, float]]
     n_test: int
     material_confusion: list[list[int]] = field(default_factory=list)
+    accuracy_full_by_points: dict[str, dict[str, float]] = field(default_factory=dict)
+    """Per medium, full-coverage accuracy in each :data:`POINT_BANDS` band (NaN when empty)."""
+    count_full_by_points: dict[str, dict[str, int]] = field(default_factory=dict)
+    """Per medium, the number of full-coverage clouds scored in each band."""
+
+
+def band_name(band: tuple[int, int]) -> str:
+    """``"100-299"`` for the band ``(100, 300)``, ``">=300"`` for an open-ended last band."""
+    lo, hi = band
+    return f">={lo}" if hi >= POINT_BANDS[-1][1] else f"{lo}-{hi - 1}"
 
 
 def _rate(mask: np.ndarray, ok: np.ndarray) -> float:
@@ -238,6 +299,13 @@ def evaluate(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> Evaluat
             else math.nan,
         }
     objects = data.shape[idx] != NONE_INDEX
+    npts = data.n_points[idx]
+    bands = {
+        name: {
+            band_name(b): full & (med == k) & (npts >= b[0]) & (npts < b[1]) for b in POINT_BANDS
+        }
+        for k, name in enumerate(data.media)
+    }
     return Evaluation(
         accuracy_full_by_medium={n: _rate(full & (med == k), ok) for k, n in enumerate(data.media)},
         accuracy_partial=_rate(scored & data.partial[idx], ok),
@@ -259,6 +327,12 @@ def evaluate(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> Evaluat
         roi_by_medium=roi,
         n_test=int(idx.size),
         material_confusion=m_conf.tolist(),
+        accuracy_full_by_points={
+            n: {b: _rate(sel, ok) for b, sel in by.items()} for n, by in bands.items()
+        },
+        count_full_by_points={
+            n: {b: int(sel.sum()) for b, sel in by.items()} for n, by in bands.items()
+        },
     )
 
 

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from cli.main import app
 from scancloud.analysis import AnalysisConfig, analyse_cloud
-from scancloud.classifier import SHAPES, load_checkpoint
+from scancloud.classifier import SHAPES, EnsembleNet, load_checkpoint
 from scancloud.clouds import survey_cloud
 from scancloud.labels import MATERIALS
 from scancloud.shapes import random_scene
@@ -20,20 +20,22 @@ from scancloud.trajectory import lawnmower
 def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) -> None:
     ckpt, report = tmp_path / "clf.pt", tmp_path / "report.md"
     args = ["train-classifier", "--per-cell", "2", "--ms", "3,4", "--m", "3", "--epochs", "2"]
-    args += ["--sweep-epochs", "1"]
+    args += ["--sweep-epochs", "1", "--members", "2"]
     args += ["--workers", "1", "--checkpoint", str(ckpt), "--report", str(report)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     text = report.read_text()
     assert "Accuracy against m" in text and "| dry_sand |" in text and "Confusion" in text
+    assert "by the points in the cloud" in text and ">=300 points" in text
     assert "Material confusion" in text and "the other grid sides of the sweep: 1" in text
-    assert "--sweep-epochs 1" in text
+    assert "--sweep-epochs 1 --members 2" in text and "averages 2 networks" in text
     figures = json.loads(report.with_suffix(".json").read_text())
     assert set(figures) == {"3", "4"} and figures["3"]["n_test"] > 0
     assert len(figures["3"]["material_confusion"]) == len(MATERIALS)
     clf, extra = load_checkpoint(ckpt)
     assert clf.config.m == 3 and extra["analysis"]["m"] == 8  # the RoI/signature settings used
-    assert len(extra["history"]["loss"]) == 2
+    assert isinstance(clf.net, EnsembleNet) and len(clf.net.members) == 2
+    assert extra["history"]["member"] == [0, 0, 1, 1] and extra["train"]["members"] == 2
     # the saved classifier reads a cloud the way the worker will
     rng = np.random.default_rng(5)
     scene = random_scene(rng, medium="dry_sand")

@@ -13,6 +13,7 @@ from scancloud.classifier import (
     SHAPES,
     Classifier,
     ClassifierConfig,
+    EnsembleNet,
     SignatureNet,
     load_checkpoint,
     save_checkpoint,
@@ -273,3 +274,57 @@ def test_classifier_config_defaults() -> None:
     assert (cfg.m, cfg.in_channels, cfg.n_scalars) == (8, 20, 0)
     for m in (3, 11):
         assert ClassifierConfig(m=m).m == m
+
+
+def test_ensemble_probabilities_are_the_members_mean() -> None:
+    a, b = small_net(4, n_scalars=2, seed=0).eval(), small_net(4, n_scalars=2, seed=1).eval()
+    x, s = torch.as_tensor(signatures(5, 4)), torch.randn(5, 2)
+    with torch.no_grad():
+        outs = [net(x, s) for net in (a, b)]
+        shape, material = EnsembleNet([a, b]).eval()(x, s)
+    for head, got in enumerate((shape, material)):
+        mean = (torch.softmax(outs[0][head], 1) + torch.softmax(outs[1][head], 1)) / 2
+        torch.testing.assert_close(torch.softmax(got, 1), mean, rtol=0, atol=1e-6)
+    # the classifier averages mirrors over the members' mean
+    ens = Classifier(EnsembleNet([a, b]))
+    ps, _ = ens.probabilities(signatures(3, 4), np.zeros((3, 2), np.float32))
+    pa, _ = Classifier(a).probabilities(signatures(3, 4), np.zeros((3, 2), np.float32))
+    pb, _ = Classifier(b).probabilities(signatures(3, 4), np.zeros((3, 2), np.float32))
+    np.testing.assert_allclose(ps, (pa + pb) / 2, atol=1e-6)
+
+
+def test_ensemble_of_one_is_the_network() -> None:
+    net = small_net(3).eval()
+    x = torch.as_tensor(signatures(2, 3))
+    with torch.no_grad():
+        got, want = EnsembleNet([net])(x)[0], net(x)[0]
+    torch.testing.assert_close(torch.softmax(got, 1), torch.softmax(want, 1), atol=1e-7, rtol=0)
+
+
+def test_ensemble_refuses_mixed_or_no_members() -> None:
+    with pytest.raises(ValueError, match="at least one"):
+        EnsembleNet([])
+    with pytest.raises(ValueError, match="configurations differ"):
+        EnsembleNet([small_net(3), small_net(4)])
+
+
+def test_ensemble_checkpoint_round_trip(tmp_path: Path) -> None:
+    ens = EnsembleNet([small_net(4, 7, seed=k) for k in range(3)]).eval()
+    path = tmp_path / "ens.pt"
+    save_checkpoint(path, ens, {"members": "three"})
+    clf, extra = load_checkpoint(path)
+    assert isinstance(clf.net, EnsembleNet) and len(clf.net.members) == 3
+    assert clf.config == ens.config and extra == {"members": "three"}
+    x, s = torch.as_tensor(signatures(2, 4)), torch.randn(2, 7)
+    with torch.no_grad():
+        torch.testing.assert_close(clf.net(x, s)[0], ens(x, s)[0], rtol=0, atol=0)
+
+
+def test_checkpoint_written_before_ensembles_loads_as_one_network(tmp_path: Path) -> None:
+    path = tmp_path / "old.pt"
+    save_checkpoint(path, small_net(3))
+    payload = torch.load(path, weights_only=True)
+    del payload["members"]
+    torch.save(payload, path)
+    clf, _ = load_checkpoint(path)
+    assert isinstance(clf.net, SignatureNet)

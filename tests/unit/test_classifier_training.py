@@ -1,0 +1,153 @@
+"""Tests of scancloud.classifier_training: labels, split, members and held-out evaluation."""
+
+import numpy as np
+import pytest
+import torch
+
+from scancloud.classifier import ClassifierConfig, EnsembleNet, SignatureNet
+from scancloud.classifier_training import (
+    NONE_INDEX,
+    POINT_BANDS,
+    Mirror,
+    TrainConfig,
+    band_name,
+    evaluate,
+    split,
+    train_classifier,
+    trained_labels,
+)
+from scancloud.fisher import mirror_signature
+from scancloud.labels import MATERIALS, SHAPES
+from scancloud.shape_data import Dataset
+
+M = 3
+TINY = ClassifierConfig(m=M, width=3, hidden=8, dropout=0.0)
+
+
+def tiny_data(per_cell: int = 6, seed: int = 0) -> Dataset:
+    """Signatures whose channel ``shape % 20`` is raised: a learnable toy, two media."""
+    rng = np.random.default_rng(seed)
+    media = ("dry_sand", "wet_sand")
+    shape = np.tile(np.repeat(np.arange(len(SHAPES)), per_cell), len(media))
+    medium = np.repeat(np.arange(len(media)), len(SHAPES) * per_cell)
+    n = shape.size
+    sig = rng.normal(scale=0.1, size=(n, 20, M, M, M)).astype(np.float32)
+    sig[np.arange(n), shape] += 1.0
+    material = np.where(shape == NONE_INDEX, -1, np.arange(n) % len(MATERIALS))
+    detected = np.ones(n, bool)
+    detected[::9] = shape[::9] == NONE_INDEX  # a few objects left too few points
+    nan = np.full(n, np.nan)
+    roi = np.where(shape == NONE_INDEX, np.nan, 0.8)
+    return Dataset(
+        signatures={M: sig},
+        scalars=rng.normal(size=(n, 2)).astype(np.float32),
+        shape=shape,
+        material=material,
+        medium=medium,
+        partial=np.arange(n) % 4 == 0,
+        detected=detected,
+        n_points=np.array([50, 150, 500])[np.arange(n) % 3],
+        roi_recall=roi,
+        roi_precision=roi,
+        roi_core_recall=roi,
+        roi_energy_recall=roi,
+        depth_true=np.where(shape == NONE_INDEX, np.nan, 0.5),
+        depth_est=np.where(shape == NONE_INDEX, np.nan, 0.52),
+        azimuth_true=nan,
+        azimuth_est=nan,
+        media=media,
+    )
+
+
+def test_trained_labels_make_undetected_objects_none_without_material() -> None:
+    data = tiny_data()
+    shape, material = trained_labels(data)
+    lost = ~data.detected
+    assert lost.any()
+    assert (shape[lost] == NONE_INDEX).all() and (material[lost] == -1).all()
+    kept = data.detected & (data.shape != NONE_INDEX)
+    np.testing.assert_array_equal(shape[kept], data.shape[kept])
+    np.testing.assert_array_equal(material[kept], data.material[kept])
+    assert (material[shape == NONE_INDEX] == -1).all()
+
+
+def test_split_is_disjoint_complete_and_stratified() -> None:
+    data = tiny_data(per_cell=10)
+    train, test = split(data, 0.2, seed=3)
+    assert np.intersect1d(train, test).size == 0
+    np.testing.assert_array_equal(np.sort(np.concatenate([train, test])), np.arange(len(data)))
+    cells = data.medium * len(SHAPES) + data.shape
+    assert (np.bincount(cells[test]) == 2).all()  # 20 % of every (medium, shape) cell
+    np.testing.assert_array_equal(split(data, 0.2, seed=3)[1], test)
+
+
+def test_mirror_flips_each_sample_as_mirror_signature_does() -> None:
+    x = torch.as_tensor(tiny_data().signatures[M][:16])
+    gen = torch.Generator().manual_seed(0)
+    out = Mirror(torch.device("cpu"))(x, gen).numpy()
+    views = {
+        "id": x.numpy(),
+        "x": mirror_signature(x.numpy(), 0),
+        "y": mirror_signature(x.numpy(), 1),
+        "xy": mirror_signature(mirror_signature(x.numpy(), 0), 1),
+    }
+    seen = set()
+    for i in range(len(x)):
+        match = [k for k, v in views.items() if np.allclose(out[i], v[i], atol=1e-6)]
+        assert match, f"sample {i} is none of its mirrors"
+        seen.update(match)
+    assert len(seen) > 1  # 16 samples: the flips differ between them
+
+
+def test_members_share_the_split_and_member_zero_is_the_single_network() -> None:
+    data = tiny_data()
+    one = TrainConfig(epochs=2, batch_size=16, seed=4, net=TINY)
+    two = TrainConfig(epochs=2, batch_size=16, seed=4, members=2, net=TINY)
+    clf1, h1, test1 = train_classifier(data, M, one)
+    clf2, h2, test2 = train_classifier(data, M, two)
+    np.testing.assert_array_equal(test1, test2)
+    assert isinstance(clf1.net, SignatureNet)
+    assert isinstance(clf2.net, EnsembleNet) and len(clf2.net.members) == 2
+    assert h1.member == [0, 0] and h2.member == [0, 0, 1, 1]
+    assert h2.loss[:2] == h1.loss
+    first, second = clf2.net.members
+    for (name, p), q, r in zip(
+        clf1.net.state_dict().items(),
+        first.state_dict().values(),
+        second.state_dict().values(),
+        strict=True,
+    ):
+        torch.testing.assert_close(p, q, rtol=0, atol=0, msg=name)
+        if p.dtype.is_floating_point and p.numel() > 1 and "scalar" not in name:
+            assert not torch.equal(p, r), f"member 1 repeats member 0's {name}"
+
+
+def test_progress_counts_epochs_across_members() -> None:
+    seen = []
+    cfg = TrainConfig(epochs=2, batch_size=16, members=3, net=TINY)
+    train_classifier(tiny_data(), M, cfg, lambda e, loss, acc: seen.append(e))
+    assert seen == [1, 2, 3, 4, 5, 6]
+
+
+def test_a_learnable_toy_is_learnt_and_evaluated() -> None:
+    data = tiny_data(per_cell=12)
+    cfg = TrainConfig(epochs=25, batch_size=16, lr=5e-3, net=TINY)
+    clf, history, test = train_classifier(data, M, cfg)
+    assert history.loss[-1] < history.loss[0]
+    ev = evaluate(clf, data, test, M)
+    assert ev.accuracy_full > 0.9
+    assert set(ev.accuracy_full_by_medium) == set(data.media)
+    assert ev.depth_rel_err_median == pytest.approx(0.04)
+    assert ev.roi_by_medium["dry_sand"]["recall"] == pytest.approx(0.8)
+    scored = (data.detected & ~data.partial)[test]
+    assert sum(map(sum, ev.confusion)) == int(scored.sum())
+    counts = ev.count_full_by_points
+    assert list(counts["dry_sand"]) == ["0-99", "100-299", ">=300"]
+    assert sum(sum(c.values()) for c in counts.values()) == int(scored.sum())
+    for medium, by in ev.accuracy_full_by_points.items():
+        for band, acc in by.items():
+            assert (acc >= 0.0) if counts[medium][band] else np.isnan(acc)
+
+
+def test_band_names() -> None:
+    assert [band_name(b) for b in POINT_BANDS] == ["0-99", "100-299", ">=300"]
