@@ -448,6 +448,10 @@ def train_classifier(
     ] = 1,
     workers: Annotated[int, typer.Option(help="processes simulating the clouds")] = 2,
     seed: Annotated[int, typer.Option(help="seed of the data and the training")] = 1,
+    data_seeds: Annotated[
+        str | None,
+        typer.Option(help="seeds of the simulated data, comma separated, one plan each (--seed)"),
+    ] = None,
     checkpoint: Annotated[Path, typer.Option(help="checkpoint to write")] = Path(
         "scancloud/data/classifier.pt"
     ),
@@ -460,11 +464,13 @@ def train_classifier(
     from cli.train_classifier import run_training
 
     sides = tuple(int(v) for v in _split(ms))
+    seeds = tuple(int(v) for v in _split(data_seeds)) if data_seeds else None
     command = (
         f"scancloud train-classifier --per-cell {per_cell} --ms {ms} --m {m} --epochs {epochs} "
         + (f"--sweep-epochs {sweep_epochs} " if sweep_epochs else "")
         + (f"--members {members} " if members > 1 else "")
         + f"--seed {seed}"
+        + (f" --data-seeds {','.join(map(str, seeds))}" if seeds else "")
     )
     run_training(
         console,
@@ -480,6 +486,7 @@ def train_classifier(
         command,
         sweep_epochs,
         members,
+        seeds,
     )
 
 

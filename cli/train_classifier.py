@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import time
@@ -10,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import Progress
+from rich.progress import Progress, TaskID
 from rich.table import Table
 
 from scancloud.classifier import SHAPES, save_checkpoint
@@ -46,8 +47,10 @@ def report_markdown(
     main_m: int,
     seconds: float,
     sweep_epochs: int | None = None,
+    data_seeds: Sequence[int] | None = None,
 ) -> str:
     """The Markdown report of one run (the main grid side in detail, accuracy against m)."""
+    seeds = list(data_seeds or (data_cfg.seed,))
     ev = evals[main_m]
     names = [str(s) for s in SHAPES]
     band_names = [band_name(b) for b in POINT_BANDS]
@@ -56,11 +59,14 @@ def report_markdown(
         "",
         f"Made by `{command}` in {seconds / 60:.1f} min.",
         "",
-        f"Data: {data_cfg.per_cell} scenes per (medium, shape), {len(SHAPES)} shapes x "
+        f"Data: {data_cfg.per_cell} scenes per (medium, shape)"
+        + (" and data seed" if len(seeds) > 1 else "")
+        + f", {len(SHAPES)} shapes x "
         f"{len(data_cfg.media)} media; {100 * data_cfg.partial_share:.0f} % surveyed along a "
         f"partial path ({data_cfg.partial_fraction[0]:.0%}-{data_cfg.partial_fraction[1]:.0%} "
         f"of the lawnmower); lawnmower {data_cfg.line_spacing_m} m x {data_cfg.trace_spacing_m} "
-        f"m; seed {data_cfg.seed}. Held-out split {train_cfg.test_share:.0%} stratified by "
+        f"m; {'seeds ' + ', '.join(map(str, seeds)) if len(seeds) > 1 else f'seed {seeds[0]}'}"
+        f". Held-out split {train_cfg.test_share:.0%} stratified by "
         f"(medium, shape): {ev.n_test} scenes never trained on. Epochs {train_cfg.epochs}"
         + (
             f" (the other grid sides of the sweep: {sweep_epochs})."
@@ -139,6 +145,10 @@ def report_markdown(
     return "\n".join(lines)
 
 
+def _advance(bar: Progress, task: TaskID, done: int) -> None:
+    bar.update(task, completed=done)
+
+
 def run_training(
     console: Console,
     checkpoint: Path,
@@ -153,8 +163,13 @@ def run_training(
     command: str,
     sweep_epochs: int | None = None,
     members: int = 1,
+    data_seeds: tuple[int, ...] | None = None,
 ) -> dict[int, Evaluation]:
     """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
+
+    The data are one plan of ``per_cell`` scenes per (medium, shape) for each of
+    ``data_seeds`` (``(seed,)`` when None), joined in that order; ``data_path`` caches the
+    whole.
 
     The checkpoint's grid side ``main_m`` trains ``members`` networks for ``epochs`` each;
     the other sides of the accuracy-against-m sweep one network for ``sweep_epochs``
@@ -163,15 +178,21 @@ def run_training(
     started = time.perf_counter()
     if main_m not in ms:
         ms = (*ms, main_m)
-    data_cfg = DataConfig(per_cell=per_cell, ms=tuple(sorted(set(ms))), seed=seed)
+    seeds = data_seeds or (seed,)
+    data_cfgs = [DataConfig(per_cell=per_cell, ms=tuple(sorted(set(ms))), seed=s) for s in seeds]
+    data_cfg = data_cfgs[0]
     if data_path is not None and data_path.exists():
         data = Dataset.load(str(data_path))
         console.print(f"data: {len(data)} samples from {data_path}")
     else:
-        n = per_cell * len(data_cfg.media) * len(data_cfg.shapes)
-        with Progress(console=console) as bar:
-            task = bar.add_task("simulating clouds", total=n)
-            data = make_dataset(data_cfg, workers, lambda k: bar.update(task, completed=k))
+        parts = []
+        for cfg in data_cfgs:
+            n = per_cell * len(cfg.media) * len(cfg.shapes)
+            with Progress(console=console) as bar:
+                task = bar.add_task(f"simulating clouds, seed {cfg.seed}", total=n)
+                tick = functools.partial(_advance, bar, task)
+                parts.append(make_dataset(cfg, workers, tick))
+        data = Dataset.concat(parts)
         if data_path is not None:
             data.save(str(data_path))
     train_cfg = TrainConfig(epochs=epochs, seed=seed, members=members)
@@ -196,6 +217,7 @@ def run_training(
                 {
                     "command": command,
                     "data": dataclasses.asdict(data_cfg),
+                    "data_seeds": list(seeds),
                     "analysis": dataclasses.asdict(data_cfg.analysis),
                     "train": {k: v for k, v in dataclasses.asdict(train_cfg).items()},
                     "history": dataclasses.asdict(history),
@@ -205,7 +227,9 @@ def run_training(
         seconds = time.perf_counter() - started
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(
-            report_markdown(command, data_cfg, train_cfg, evals, main_m, seconds, sweep_cfg.epochs)
+            report_markdown(
+                command, data_cfg, train_cfg, evals, main_m, seconds, sweep_cfg.epochs, seeds
+            )
         )
         report.with_suffix(".json").write_text(
             json.dumps({str(k): dataclasses.asdict(e) for k, e in evals.items()}, indent=1)

@@ -16,7 +16,7 @@ materials may still leave no point ("not detected", reported separately from acc
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 
@@ -116,6 +116,33 @@ class Dataset:
         cols |= {f"signature_{m}": s for m, s in self.signatures.items()}
         with open(path, "wb") as f:  # a file object: numpy adds no ".npz" to the name
             np.savez_compressed(f, media=np.array(self.media), **cols)
+
+    @classmethod
+    def concat(cls, parts: Sequence[Dataset]) -> Dataset:
+        """The samples of ``parts`` one after the other (same media and grid sides).
+
+        Raises
+        ------
+        ValueError
+            When there are no parts, or their media or grid sides differ.
+        """
+        if not parts:
+            raise ValueError("nothing to join: no data sets given")
+        first = parts[0]
+        for p in parts[1:]:
+            if p.media != first.media or set(p.signatures) != set(first.signatures):
+                raise ValueError(
+                    f"cannot join data sets of media {p.media} and grid sides "
+                    f"{sorted(p.signatures)} to media {first.media} and grid sides "
+                    f"{sorted(first.signatures)}"
+                )
+        cols = {
+            k: np.concatenate([getattr(p, k) for p in parts])
+            for k, v in vars(first).items()
+            if isinstance(v, np.ndarray)
+        }
+        sigs = {m: np.concatenate([p.signatures[m] for p in parts]) for m in first.signatures}
+        return cls(signatures=sigs, media=first.media, **cols)
 
     @classmethod
     def load(cls, path: str) -> Dataset:

@@ -20,7 +20,7 @@ from scancloud.trajectory import lawnmower
 def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) -> None:
     ckpt, report = tmp_path / "clf.pt", tmp_path / "report.md"
     args = ["train-classifier", "--per-cell", "2", "--ms", "3,4", "--m", "3", "--epochs", "2"]
-    args += ["--sweep-epochs", "1", "--members", "2"]
+    args += ["--sweep-epochs", "1", "--members", "2", "--data-seeds", "1,2"]
     args += ["--workers", "1", "--checkpoint", str(ckpt), "--report", str(report)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -28,14 +28,17 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert "Accuracy against m" in text and "| dry_sand |" in text and "Confusion" in text
     assert "by the points in the cloud" in text and ">=300 points" in text
     assert "Material confusion" in text and "the other grid sides of the sweep: 1" in text
-    assert "--sweep-epochs 1 --members 2" in text and "averages 2 networks" in text
+    assert "--sweep-epochs 1 --members 2 --seed 1 --data-seeds 1,2" in text
+    assert "averages 2 networks" in text and "seeds 1, 2" in text
     figures = json.loads(report.with_suffix(".json").read_text())
-    assert set(figures) == {"3", "4"} and figures["3"]["n_test"] > 0
+    # two plans of 2 scenes per (medium, shape): 4 per cell, 1 of each held out
+    assert set(figures) == {"3", "4"} and figures["3"]["n_test"] == 28
     assert len(figures["3"]["material_confusion"]) == len(MATERIALS)
     clf, extra = load_checkpoint(ckpt)
     assert clf.config.m == 3 and extra["analysis"]["m"] == 8  # the RoI/signature settings used
     assert isinstance(clf.net, EnsembleNet) and len(clf.net.members) == 2
     assert extra["history"]["member"] == [0, 0, 1, 1] and extra["train"]["members"] == 2
+    assert extra["data_seeds"] == [1, 2]
     # the saved classifier reads a cloud the way the worker will
     rng = np.random.default_rng(5)
     scene = random_scene(rng, medium="dry_sand")

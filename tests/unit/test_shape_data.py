@@ -201,3 +201,27 @@ def test_dataset_save_load_round_trip(tiny: Dataset, tmp_path: Path) -> None:
         got, want = getattr(back, name), getattr(tiny, name)
         np.testing.assert_array_equal(got, want, err_msg=name)  # NaNs compare equal here
         assert got.dtype == want.dtype, name
+
+
+def test_dataset_concat_keeps_order_columns_and_signatures(tiny: Dataset) -> None:
+    both = Dataset.concat([tiny, tiny])
+    n = len(tiny)
+    assert len(both) == 2 * n and both.media == tiny.media
+    for m, sig in tiny.signatures.items():
+        np.testing.assert_array_equal(both.signatures[m][:n], sig)
+        np.testing.assert_array_equal(both.signatures[m][n:], sig)
+    for name in COLUMNS:
+        got, want = getattr(both, name), getattr(tiny, name)
+        np.testing.assert_array_equal(got[n:], want, err_msg=name)
+        assert got.dtype == want.dtype, name
+
+
+def test_dataset_concat_refuses_mismatched_parts(tiny: Dataset) -> None:
+    with pytest.raises(ValueError, match="no data sets"):
+        Dataset.concat([])
+    fewer = Dataset(**{**vars(tiny), "signatures": {3: tiny.signatures[3]}})
+    with pytest.raises(ValueError, match="grid sides"):
+        Dataset.concat([tiny, fewer])
+    other = Dataset(**{**vars(tiny), "media": ("wet_sand",)})
+    with pytest.raises(ValueError, match="media"):
+        Dataset.concat([tiny, other])
