@@ -49,6 +49,10 @@ class TrainConfig:
     seed: int = 0
     net: ClassifierConfig = field(default_factory=ClassifierConfig)
 
+    def __post_init__(self) -> None:
+        if self.members < 1 or self.epochs < 1:
+            raise ValueError(f"members and epochs must be at least 1, got {self}")
+
 
 class Mirror:
     """Random mirroring of signature batches along x and y (the survey plane's symmetries).

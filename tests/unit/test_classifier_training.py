@@ -151,3 +151,9 @@ def test_a_learnable_toy_is_learnt_and_evaluated() -> None:
 
 def test_band_names() -> None:
     assert [band_name(b) for b in POINT_BANDS] == ["0-99", "100-299", ">=300"]
+
+
+@pytest.mark.parametrize("kwargs", [{"members": 0}, {"epochs": 0}])
+def test_train_config_refuses_nothing_to_train(kwargs: dict) -> None:
+    with pytest.raises(ValueError, match="at least 1"):
+        TrainConfig(**kwargs)
