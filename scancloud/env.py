@@ -429,6 +429,7 @@ class SurveyEnv(gym.Env):
         self.predicted: str | None = None
         self.analyses: list[tuple[str | None, float]] = []
         self.roi_iou = 0.0
+        self.analysed_points = -1  # the cloud's size at the last analysis
 
     def cloud(self) -> tuple[np.ndarray, ...]:
         """The ScanCloud so far: ``x, y, depth, amplitude, polarity`` (one array each)."""
@@ -509,6 +510,16 @@ class SurveyEnv(gym.Env):
         return float(min(amp.max(), 1.0)) if amp.size else 0.0
 
     def _analyse(self) -> tuple[float, float]:
+        """The periodic RoI/classification of the cloud so far: ``(r_sc, r_roi)``.
+
+        The analysis is a function of the cloud alone, and the cloud only grows: when no point
+        was added since the last analysis, that analysis's result stands and is not recomputed
+        (it still counts as one more analysis for the early end's confirmations).
+        """
+        if self.points.size == self.analysed_points:
+            self.analyses.append((self.predicted, self.r_sc))
+            return self.r_sc, self.r_roi
+        self.analysed_points = self.points.size
         x, y, depth, amp, polarity = self.cloud()
         result = analyse_cloud(
             x, y, depth, amp, self.scene_config, self.classifier, polarity=polarity

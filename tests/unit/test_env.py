@@ -348,3 +348,36 @@ def test_truth_reward_signs_the_confidence_by_the_ground_truth() -> None:
         if {"right", "wrong", "settled right", "settled wrong"} <= seen:
             break
     assert {"right", "wrong", "settled right", "settled wrong"} <= seen, seen
+
+
+class _Counting:
+    """A classifier that counts its calls (and passes them on)."""
+
+    def __init__(self, inner: object) -> None:
+        self.inner, self.calls = inner, 0
+
+    def predict(self, signature: np.ndarray, scalars: np.ndarray | None = None) -> object:
+        self.calls += 1
+        return self.inner.predict(signature, scalars)
+
+
+def test_an_unchanged_cloud_is_not_analysed_again(env: SurveyEnv) -> None:
+    def run(memo: bool) -> tuple[list, int]:
+        clf = _Counting(env.classifier)
+        e = SurveyEnv(EnvConfig(max_steps=120), classifier=clf, analysis=env.analysis)
+        obs, _ = e.reset(seed=5, options={"scene_seed": 3})
+        rng = np.random.default_rng(8)
+        out = []
+        for _ in range(120):
+            if not memo:
+                e.analysed_points = -1  # forget the last analysis: every one is computed
+            obs, r, term, trunc, info = e.step(rng.uniform(-1, 1, 3).astype(np.float32))
+            out.append((obs, r, info, e.r_roi, e.probabilities))
+            if term or trunc:
+                break
+        return out, clf.calls
+
+    fast, fast_calls = run(memo=True)
+    full, full_calls = run(memo=False)
+    np.testing.assert_equal(fast, full)  # the same episode, step for step (NaN equal to NaN)
+    assert 0 < fast_calls < full_calls  # a random walk crosses empty ground: clouds unchanged
