@@ -459,9 +459,16 @@ def train_classifier(
         "docs/results/classifier.md"
     ),
     data: Annotated[Path | None, typer.Option(help="cache of the simulated data (.npz)")] = None,
+    reuse_checkpoint: Annotated[
+        bool,
+        typer.Option(
+            help="evaluate the --checkpoint this same command trained instead of training the "
+            "--m side again (the other sides are trained)"
+        ),
+    ] = False,
 ) -> None:
     """Simulate labelled ScanClouds, train the classifier per grid side, report, save."""
-    from cli.train_classifier import run_training
+    from cli.train_classifier import NotReusableError, run_training
 
     sides = tuple(int(v) for v in _split(ms))
     seeds = tuple(int(v) for v in _split(data_seeds)) if data_seeds else None
@@ -472,22 +479,27 @@ def train_classifier(
         + f"--seed {seed}"
         + (f" --data-seeds {','.join(map(str, seeds))}" if seeds else "")
     )
-    run_training(
-        console,
-        checkpoint,
-        report,
-        per_cell,
-        sides,
-        m,
-        epochs,
-        workers,
-        seed,
-        data,
-        command,
-        sweep_epochs,
-        members,
-        seeds,
-    )
+    try:
+        run_training(
+            console,
+            checkpoint,
+            report,
+            per_cell,
+            sides,
+            m,
+            epochs,
+            workers,
+            seed,
+            data,
+            command,
+            sweep_epochs,
+            members,
+            seeds,
+            reuse_checkpoint,
+        )
+    except NotReusableError as exc:
+        console.print(f"[red]{exc}[/red]", soft_wrap=True)
+        raise typer.Exit(2) from None
 
 
 @app.command()

@@ -14,14 +14,16 @@ from rich.console import Console
 from rich.progress import Progress, TaskID
 from rich.table import Table
 
-from scancloud.classifier import SHAPES, save_checkpoint
+from scancloud.classifier import SHAPES, Classifier, load_checkpoint, save_checkpoint
 from scancloud.classifier_training import (
     MATERIAL_NAMES,
     POINT_BANDS,
     Evaluation,
     TrainConfig,
     band_name,
+    device,
     evaluate,
+    split,
     train_classifier,
 )
 from scancloud.shape_data import DataConfig, Dataset, make_dataset
@@ -48,8 +50,13 @@ def report_markdown(
     seconds: float,
     sweep_epochs: int | None = None,
     data_seeds: Sequence[int] | None = None,
+    reused: bool = False,
 ) -> str:
-    """The Markdown report of one run (the main grid side in detail, accuracy against m)."""
+    """The Markdown report of one run (the main grid side in detail, accuracy against m).
+
+    ``reused``: the checkpoint's grid side was read from the checkpoint that ``command``
+    had trained, not trained again (``seconds`` is then this run's time alone).
+    """
     seeds = list(data_seeds or (data_cfg.seed,))
     ev = evals[main_m]
     names = [str(s) for s in SHAPES]
@@ -57,7 +64,14 @@ def report_markdown(
     lines = [
         "# Shape and material classifier: held-out report",
         "",
-        f"Made by `{command}` in {seconds / 60:.1f} min.",
+        f"Made by `{command}` in {seconds / 60:.1f} min"
+        + (
+            f"; the m = {main_m} checkpoint is the one this command trained, read back and "
+            "evaluated on the same held-out split (`--reuse-checkpoint`), the other grid sides "
+            "trained in this run."
+            if reused
+            else "."
+        ),
         "",
         f"Data: {data_cfg.per_cell} scenes per (medium, shape)"
         + (" and data seed" if len(seeds) > 1 else "")
@@ -145,6 +159,24 @@ def report_markdown(
     return "\n".join(lines)
 
 
+class NotReusableError(ValueError):
+    """``--reuse-checkpoint`` of a missing checkpoint or of one another command made."""
+
+
+def _reusable(checkpoint: Path, command: str) -> Classifier:
+    """The classifier of ``checkpoint`` when ``command`` made it (see :func:`run_training`)."""
+    if not checkpoint.exists():
+        raise NotReusableError(f"--reuse-checkpoint: {checkpoint} does not exist; train it first")
+    clf, extra = load_checkpoint(checkpoint, device())
+    made_by = extra.get("command")
+    if made_by != command:
+        raise NotReusableError(
+            f"--reuse-checkpoint: {checkpoint} was made by {made_by!r}, not by {command!r}; "
+            "its held-out split would not be this run's"
+        )
+    return clf
+
+
 def _advance(bar: Progress, task: TaskID, done: int) -> None:
     bar.update(task, completed=done)
 
@@ -164,6 +196,7 @@ def run_training(
     sweep_epochs: int | None = None,
     members: int = 1,
     data_seeds: tuple[int, ...] | None = None,
+    reuse_checkpoint: bool = False,
 ) -> dict[int, Evaluation]:
     """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
 
@@ -173,9 +206,18 @@ def run_training(
 
     The checkpoint's grid side ``main_m`` trains ``members`` networks for ``epochs`` each;
     the other sides of the accuracy-against-m sweep one network for ``sweep_epochs``
-    (``epochs`` when None).
+    (``epochs`` when None). With ``reuse_checkpoint`` the checkpoint's grid side is not
+    trained: the existing ``checkpoint``, which must have been made by ``command`` on these
+    data, is evaluated on the same held-out split (to finish a sweep without training the
+    checkpoint again).
+
+    Raises
+    ------
+    NotReusableError
+        With ``reuse_checkpoint``, when the checkpoint is missing or another command made it.
     """
     started = time.perf_counter()
+    reused = _reusable(checkpoint, command) if reuse_checkpoint else None
     if main_m not in ms:
         ms = (*ms, main_m)
     seeds = data_seeds or (seed,)
@@ -201,6 +243,14 @@ def run_training(
     # the checkpoint's grid side first, then the others: the report is rewritten after each
     for m in (main_m, *(k for k in data_cfg.ms if k != main_m)):
         cfg = train_cfg if m == main_m else sweep_cfg
+        if m == main_m and reused is not None:
+            test_idx = split(data, train_cfg.test_share, train_cfg.seed)[1]
+            evals[m] = evaluate(reused, data, test_idx, m)
+            console.print(
+                f"m = {m} (read from {checkpoint}): held-out full-coverage accuracy "
+                f"{_pct(evals[m].accuracy_full)}"
+            )
+            continue
         with Progress(console=console) as bar:
             task = bar.add_task(f"training m = {m}", total=cfg.epochs * cfg.members)
 
@@ -228,7 +278,15 @@ def run_training(
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(
             report_markdown(
-                command, data_cfg, train_cfg, evals, main_m, seconds, sweep_cfg.epochs, seeds
+                command,
+                data_cfg,
+                train_cfg,
+                evals,
+                main_m,
+                seconds,
+                sweep_cfg.epochs,
+                seeds,
+                reuse_checkpoint,
             )
         )
         report.with_suffix(".json").write_text(

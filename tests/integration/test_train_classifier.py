@@ -48,3 +48,29 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     )
     assert an.prediction.label in {str(s) for s in SHAPES}
     assert abs(sum(an.prediction.shape_probs.values()) - 1.0) < 1e-6
+
+
+def test_reuse_checkpoint_evaluates_it_again_and_trains_the_other_sides(tmp_path: Path) -> None:
+    ckpt, report, data = tmp_path / "clf.pt", tmp_path / "report.md", tmp_path / "data.npz"
+    args = ["train-classifier", "--per-cell", "2", "--ms", "3,4", "--m", "3", "--epochs", "2"]
+    args += ["--sweep-epochs", "1", "--workers", "1", "--checkpoint", str(ckpt)]
+    args += ["--report", str(report), "--data", str(data)]
+    runner = CliRunner()
+    assert runner.invoke(app, args).exit_code == 0
+    first = json.loads(report.with_suffix(".json").read_text())
+    weights = ckpt.read_bytes()
+
+    result = runner.invoke(app, [*args, "--reuse-checkpoint"])
+    assert result.exit_code == 0, result.output
+    assert ckpt.read_bytes() == weights  # read, not written
+    again = json.loads(report.with_suffix(".json").read_text())
+    assert again["3"] == first["3"]  # the same classifier on the same held-out split
+    assert set(again) == {"3", "4"}  # and the sweep trained again
+    assert "read back and evaluated on the same held-out split" in report.read_text()
+
+    other = [*args, "--epochs", "3", "--reuse-checkpoint"]  # not what made the checkpoint
+    result = runner.invoke(app, other)
+    assert result.exit_code == 2 and "was made by" in result.output
+    missing = [*args, "--checkpoint", str(tmp_path / "none.pt"), "--reuse-checkpoint"]
+    result = runner.invoke(app, missing)
+    assert result.exit_code == 2 and "does not exist" in result.output
