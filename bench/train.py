@@ -44,7 +44,8 @@ def env_only(env: SurveyEnv, steps: int, seed: int) -> float:
 
 def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> float:
     """Updates/s of DDPG alone, on a buffer of random transitions (with demonstration and
-    label minibatches from it when ``cfg`` learns from demonstrations)."""
+    label minibatches from it when ``cfg`` learns from demonstrations), a residual actor's
+    base computed once per chunk's updates as :func:`scancloud.ddpg.train` does."""
     agent = DDPGAgent(cfg, env.observation_space, env.action_space, seed=seed)
     obs_dim = env.observation_space.shape[0]
     buf = ReplayBuffer(cfg.buffer_size, obs_dim, 3)
@@ -54,13 +55,18 @@ def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> fl
         buf.add(o, rng.uniform(-1, 1, 3).astype(np.float32), float(rng.normal()), o, False)
     t = time.perf_counter()
     demos = cfg.demo_steps > 0
-    for _ in range(updates):
-        batch = buf.sample(cfg.batch_size, rng)
-        agent.update(
-            batch,
-            buf.sample(cfg.batch_size, rng) if demos else None,
-            labels=buf.sample(cfg.batch_size, rng) if demos and cfg.relabel else None,
-        )
+    per_chunk = max(1, cfg.collect_chunk // cfg.train_freq)  # as training batches them
+    for start in range(0, updates, per_chunk):
+        draws = [
+            (
+                buf.sample(cfg.batch_size, rng),
+                buf.sample(cfg.batch_size, rng) if demos else None,
+                buf.sample(cfg.batch_size, rng) if demos and cfg.relabel else None,
+            )
+            for _ in range(min(per_chunk, updates - start))
+        ]
+        for (batch, demo, labels), base in zip(draws, agent.base_actions(draws), strict=True):
+            agent.update(batch, demo, labels=labels, base_actions=base)
     return updates / (time.perf_counter() - t)
 
 

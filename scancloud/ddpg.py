@@ -43,7 +43,7 @@ import importlib
 import itertools
 import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple, Protocol, Self, TypeVar
@@ -146,6 +146,11 @@ class Transitions(NamedTuple):
     rewards: np.ndarray
     next_obs: np.ndarray
     terminated: np.ndarray
+
+
+BaseActions = tuple[torch.Tensor | None, torch.Tensor | None, torch.Tensor | None]
+"""A residual actor's base actions for one update: of its observations (batch then
+demonstrations), its next observations, and its relabelled observations (None without)."""
 
 
 class ReplayBuffer:
@@ -376,8 +381,13 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     :math:`\\theta' \\leftarrow \\tau \\theta + (1 - \\tau) \\theta'` for every parameter;
     ``tau = 1`` copies, ``tau = 0`` keeps. Buffers (the actor's action scale) are not touched.
     """
-    for t, s in zip(target.parameters(), source.parameters(), strict=True):
-        t.lerp_(s, tau)
+    torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), tau)
+
+
+def _adam(params: Iterable[nn.Parameter], lr: float) -> torch.optim.Adam:
+    """Adam with its fused kernel (one call per step for all parameters: the per-parameter
+    loop of the default costs about twice as much for these small networks on the CPU)."""
+    return torch.optim.Adam(params, lr=lr, fused=True)
 
 
 def resolve_device(device: str) -> torch.device:
@@ -450,8 +460,8 @@ class DDPGAgent:
                     critic,
                     _frozen_copy(self.actor),
                     _frozen_copy(critic),
-                    torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr),
-                    torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr),
+                    _adam(self.actor.parameters(), cfg.actor_lr),
+                    _adam(critic.parameters(), cfg.critic_lr),
                 )
 
     @property
@@ -500,6 +510,7 @@ class DDPGAgent:
         demos: Transitions | None = None,
         imitate: bool = False,
         labels: Transitions | None = None,
+        base_actions: BaseActions | None = None,
     ) -> dict[str, float]:
         """One gradient step of the critic, then of the actor, then the soft target updates.
 
@@ -519,6 +530,9 @@ class DDPGAgent:
             ``obs`` and ``actions`` are read): the behaviour-cloning term uses them instead of
             ``demos`` (DAgger's relabelling, so the actor also learns what the demonstrator
             does in the states its own mistakes lead to).
+        base_actions : BaseActions, optional
+            A residual actor's base actions for these batches, computed before
+            (:meth:`base_actions`); computed here when None.
 
         Notes
         -----
@@ -548,7 +562,11 @@ class DDPGAgent:
             torch.as_tensor(x, device=self.device) for x in batch
         )
         label_obs = None if labels is None else torch.as_tensor(labels.obs, device=self.device)
-        base, base_next, base_labels = self._base_actions(obs, next_obs, label_obs)
+        base, base_next, base_labels = (
+            base_actions
+            if base_actions is not None
+            else self._base_actions(obs, next_obs, label_obs)
+        )
         with torch.no_grad():
             next_q = ln.critic_target(next_obs, ln.actor_target(next_obs, base_next))
             y = rewards + self.cfg.gamma * (1.0 - terminated) * next_q
@@ -558,24 +576,33 @@ class DDPGAgent:
         critic_loss.backward()
         ln.critic_opt.step()
 
-        mu = self.actor(obs, base)
-        q_mu = ln.critic(obs, mu)
-        actor_loss = -q_mu.mean()
-        extra: dict[str, float] = {}
         if imitate and not n_demo:
             raise ValueError("imitate=True needs demonstrations")
-        if n_demo and (self.cfg.bc_weight > 0 or imitate):
-            if labels is None:
+        bc = bool(n_demo and (self.cfg.bc_weight > 0 or imitate))
+        relabelled = bc and labels is not None
+        if relabelled:
+            # the relabelled observations go through the actor and the critic with the batch's
+            # (one call of each for all rows; the Q-filter's Q of the labels is detached)
+            assert label_obs is not None
+            bc_actions = torch.as_tensor(labels.actions, device=self.device)
+            n, k = len(obs), len(label_obs)
+            both = torch.cat([obs, label_obs])
+            mu_all = self.actor(both, None if base is None else torch.cat([base, base_labels]))
+            q_all = ln.critic(torch.cat([both, label_obs]), torch.cat([mu_all, bc_actions]))
+            mu, bc_mu = mu_all[:n], mu_all[n:]
+            q_mu, bc_q_mu, bc_q_label = q_all[:n], q_all[n : n + k], q_all[n + k :].detach()
+        else:
+            mu = self.actor(obs, base)
+            q_mu = ln.critic(obs, mu)
+        actor_loss = -q_mu.mean()
+        extra: dict[str, float] = {}
+        if bc:
+            if not relabelled:
                 bc_obs, bc_actions = obs[-n_demo:], actions[-n_demo:]
                 bc_mu, bc_q_mu = mu[-n_demo:], q_mu[-n_demo:]
-            else:
-                assert label_obs is not None
-                bc_obs = label_obs
-                bc_actions = torch.as_tensor(labels.actions, device=self.device)
-                bc_mu = self.actor(bc_obs, base_labels)
-                bc_q_mu = ln.critic(bc_obs, bc_mu)
-            with torch.no_grad():
-                keep = (ln.critic(bc_obs, bc_actions) > bc_q_mu).float()
+                with torch.no_grad():
+                    bc_q_label = ln.critic(bc_obs, bc_actions)
+            keep = (bc_q_label > bc_q_mu.detach()).float()
             if imitate:
                 keep = torch.ones_like(keep)
             bc_loss = (keep * ((bc_mu - bc_actions) ** 2).sum(dim=-1)).mean()
@@ -597,7 +624,7 @@ class DDPGAgent:
 
     def _base_actions(
         self, obs: torch.Tensor, next_obs: torch.Tensor, label_obs: torch.Tensor | None
-    ) -> tuple[torch.Tensor | None, ...]:
+    ) -> BaseActions:
         """A residual actor's base actions for an update's three batches, in one call of the
         base (its cost is per call more than per row); Nones for a plain actor."""
         if self.actor.base is None:
@@ -606,6 +633,32 @@ class DDPGAgent:
         with torch.no_grad():
             out = torch.split(self.actor.base(torch.cat(parts)), [len(p) for p in parts])
         return out[0], out[1], (out[2] if label_obs is not None else None)
+
+    def base_actions(
+        self, draws: Sequence[tuple[Transitions, Transitions | None, Transitions | None]]
+    ) -> list[BaseActions | None]:
+        """The base actions of many updates' ``(batch, demos, labels)`` in one call of the base.
+
+        The base acts on each row alone, so each update's share is what :meth:`update` would
+        compute for it (bit for bit); one call for all saves the base's per-call cost. A list
+        of Nones for a plain actor (:meth:`update` then needs none).
+        """
+        if self.actor.base is None or not draws:
+            return [None] * len(draws)
+        parts: list[np.ndarray] = []
+        for batch, demos, labels in draws:
+            parts += [batch.obs] + ([] if demos is None else [demos.obs])
+            parts += [batch.next_obs] + ([] if demos is None else [demos.next_obs])
+            parts += [] if labels is None else [labels.obs]
+        rows = torch.as_tensor(np.concatenate(parts), device=self.device)
+        with torch.no_grad():
+            out = iter(torch.split(self.actor.base(rows), [len(p) for p in parts]))
+        result: list[BaseActions | None] = []
+        for _, demos, labels in draws:
+            obs = next(out) if demos is None else torch.cat([next(out), next(out)])
+            nxt = next(out) if demos is None else torch.cat([next(out), next(out)])
+            result.append((obs, nxt, None if labels is None else next(out)))
+        return result
 
     def state_dict(self) -> dict[str, Any]:
         """The checkpoint dict: format, version, config, space bounds, weights, optimisers.
@@ -910,12 +963,14 @@ def train(
 
     def learn(batches: int, demos: ReplayBuffer | None, labels: ReplayBuffer | None) -> None:
         t = time.perf_counter()
-        for _ in range(batches):
+        draws = []
+        for _ in range(batches):  # the minibatches first (the buffers do not change meanwhile)
             demo_batch = None if demos is None else demos.sample(cfg.batch_size, rng)
             label_batch = None if labels is None else labels.sample(cfg.batch_size, rng)
-            window.append(
-                agent.update(buffer.sample(cfg.batch_size, rng), demo_batch, labels=label_batch)
-            )
+            draws.append((buffer.sample(cfg.batch_size, rng), demo_batch, label_batch))
+        bases = agent.base_actions(draws)  # then a residual actor's base, once for all
+        for (batch, demo_batch, label_batch), base in zip(draws, bases, strict=True):
+            window.append(agent.update(batch, demo_batch, labels=label_batch, base_actions=base))
         history.updates += batches
         history.update_s += time.perf_counter() - t
 

@@ -130,7 +130,7 @@ def test_a_residual_actor_on_the_frontier_base_is_the_survey_plus_its_correction
             break
 
 
-def test_an_update_computes_the_base_once_and_learns_as_per_batch_calls_would() -> None:
+def test_the_base_computed_once_learns_as_per_batch_calls_would() -> None:
     env = SurveyEnv(EnvConfig(split="test"))
     env.reset(seed=0, options={"scene_seed": 20})
     cfg = replace(
@@ -148,12 +148,17 @@ def test_an_update_computes_the_base_once_and_learns_as_per_batch_calls_would() 
             np.zeros(n, np.float32),
         )
 
-    one_call, per_batch = (
-        DDPGAgent(cfg, env.observation_space, env.action_space, seed=1) for _ in range(2)
+    one_call, per_batch, before = (
+        DDPGAgent(cfg, env.observation_space, env.action_space, seed=1) for _ in range(3)
     )
     per_batch._base_actions = lambda *batches: (None, None, None)  # each forward calls the base
-    for _ in range(10):
-        b, d, labels = batch(16), batch(16), batch(16)
-        assert one_call.update(b, d, labels=labels) == per_batch.update(b, d, labels=labels)
-    for p, q in zip(one_call.actor.parameters(), per_batch.actor.parameters(), strict=True):
-        assert torch.equal(p, q)
+    draws = [(batch(16), batch(16), batch(16)) for _ in range(10)]
+    draws += [(batch(16), None, None)]  # no demonstrations: the base of the batch alone
+    bases = before.base_actions(draws)  # every update's base in one call, before any update
+    for (b, d, labels), base in zip(draws, bases, strict=True):
+        out = one_call.update(b, d, labels=labels)
+        assert out == per_batch.update(b, d, labels=labels)
+        assert out == before.update(b, d, labels=labels, base_actions=base)
+    for agent in (per_batch, before):
+        for p, q in zip(one_call.actor.parameters(), agent.actor.parameters(), strict=True):
+            assert torch.equal(p, q)
