@@ -532,7 +532,7 @@ class DDPGAgent:
             does in the states its own mistakes lead to).
         base_actions : BaseActions, optional
             A residual actor's base actions for these batches, computed before
-            (:meth:`base_actions`); computed here when None.
+            (:meth:`base_actions`); computed here (in one call of the base) when None.
 
         Notes
         -----
@@ -553,6 +553,8 @@ class DDPGAgent:
             (the share of demonstrations the Q-filter kept).
         """
         ln = self._require_learner()
+        if base_actions is None:
+            base_actions = self.base_actions([(batch, demos, labels)])[0] or (None, None, None)
         n_demo = 0 if demos is None else len(demos.obs)
         if demos is not None:
             batch = Transitions(
@@ -562,11 +564,7 @@ class DDPGAgent:
             torch.as_tensor(x, device=self.device) for x in batch
         )
         label_obs = None if labels is None else torch.as_tensor(labels.obs, device=self.device)
-        base, base_next, base_labels = (
-            base_actions
-            if base_actions is not None
-            else self._base_actions(obs, next_obs, label_obs)
-        )
+        base, base_next, base_labels = base_actions
         with torch.no_grad():
             next_q = ln.critic_target(next_obs, ln.actor_target(next_obs, base_next))
             y = rewards + self.cfg.gamma * (1.0 - terminated) * next_q
@@ -621,18 +619,6 @@ class DDPGAgent:
             "actor_loss": float(actor_loss.detach()),
             "q": float(q.detach().mean()),
         } | extra
-
-    def _base_actions(
-        self, obs: torch.Tensor, next_obs: torch.Tensor, label_obs: torch.Tensor | None
-    ) -> BaseActions:
-        """A residual actor's base actions for an update's three batches, in one call of the
-        base (its cost is per call more than per row); Nones for a plain actor."""
-        if self.actor.base is None:
-            return None, None, None
-        parts = [obs, next_obs] + ([] if label_obs is None else [label_obs])
-        with torch.no_grad():
-            out = torch.split(self.actor.base(torch.cat(parts)), [len(p) for p in parts])
-        return out[0], out[1], (out[2] if label_obs is not None else None)
 
     def base_actions(
         self, draws: Sequence[tuple[Transitions, Transitions | None, Transitions | None]]

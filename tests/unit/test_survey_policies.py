@@ -151,7 +151,8 @@ def test_the_base_computed_once_learns_as_per_batch_calls_would() -> None:
     one_call, per_batch, before = (
         DDPGAgent(cfg, env.observation_space, env.action_space, seed=1) for _ in range(3)
     )
-    per_batch._base_actions = lambda *batches: (None, None, None)  # each forward calls the base
+    # no base given: each forward pass calls the base itself
+    per_batch.base_actions = lambda draws: [(None, None, None)] * len(draws)
     draws = [(batch(16), batch(16), batch(16)) for _ in range(10)]
     draws += [(batch(16), None, None)]  # no demonstrations: the base of the batch alone
     bases = before.base_actions(draws)  # every update's base in one call, before any update
