@@ -459,6 +459,12 @@ def train_classifier(
         "docs/results/classifier.md"
     ),
     data: Annotated[Path | None, typer.Option(help="cache of the simulated data (.npz)")] = None,
+    medium_weights: Annotated[
+        str | None,
+        typer.Option(
+            help="weights of media in the shape loss, e.g. peplinski_soil=3 (others weigh 1)"
+        ),
+    ] = None,
     reuse_checkpoint: Annotated[
         bool,
         typer.Option(
@@ -468,8 +474,13 @@ def train_classifier(
     ] = False,
 ) -> None:
     """Simulate labelled ScanClouds, train the classifier per grid side, report, save."""
-    from cli.train_classifier import NotReusableError, run_training
+    from cli.train_classifier import NotReusableError, parse_medium_weights, run_training
+    from scancloud.shape_data import DataConfig
 
+    try:
+        weights = parse_medium_weights(medium_weights or "", DataConfig().media)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--medium-weights") from None
     sides = tuple(int(v) for v in _split(ms))
     seeds = tuple(int(v) for v in _split(data_seeds)) if data_seeds else None
     command = (
@@ -478,6 +489,7 @@ def train_classifier(
         + (f"--members {members} " if members > 1 else "")
         + f"--seed {seed}"
         + (f" --data-seeds {','.join(map(str, seeds))}" if seeds else "")
+        + (f" --medium-weights {','.join(f'{k}={w:g}' for k, w in weights)}" if weights else "")
     )
     try:
         run_training(
@@ -496,6 +508,7 @@ def train_classifier(
             members,
             seeds,
             reuse_checkpoint,
+            weights,
         )
     except NotReusableError as exc:
         console.print(f"[red]{exc}[/red]", soft_wrap=True)

@@ -88,6 +88,13 @@ def report_markdown(
             else "."
         )
         + (
+            " Shape loss weighted by medium: "
+            + ", ".join(f"{k} {w:g}" for k, w in train_cfg.medium_weights)
+            + " (the others 1)."
+            if train_cfg.medium_weights
+            else ""
+        )
+        + (
             f" The checkpoint averages {train_cfg.members} networks trained apart (seeds "
             f"{train_cfg.seed} to {train_cfg.seed + train_cfg.members - 1}); the sweep's "
             "are single networks."
@@ -159,6 +166,34 @@ def report_markdown(
     return "\n".join(lines)
 
 
+def parse_medium_weights(text: str, media: Sequence[str]) -> tuple[tuple[str, float], ...]:
+    """``"peplinski_soil=3,wet_sand=0.5"`` as ``(name, weight)`` pairs (empty text: none).
+
+    Raises
+    ------
+    ValueError
+        When an item is not ``name=positive number``, a medium is named twice or is not one
+        of ``media``.
+    """
+    pairs: list[tuple[str, float]] = []
+    for item in (t.strip() for t in text.split(",")):
+        if not item:
+            continue
+        name, sep, value = item.partition("=")
+        try:
+            weight = float(value)
+        except ValueError:
+            weight = math.nan
+        if not sep or not name.strip() or not weight > 0 or math.isinf(weight):
+            raise ValueError(f"{item!r} is not medium=weight with a positive weight")
+        pairs.append((name.strip(), weight))
+    names = [n for n, _ in pairs]
+    if len(set(names)) != len(names):
+        raise ValueError(f"a medium is weighted twice in {text!r}")
+    TrainConfig(medium_weights=tuple(pairs)).check_media(media)
+    return tuple(pairs)
+
+
 class NotReusableError(ValueError):
     """``--reuse-checkpoint`` of a missing checkpoint or of one another command made."""
 
@@ -197,6 +232,7 @@ def run_training(
     members: int = 1,
     data_seeds: tuple[int, ...] | None = None,
     reuse_checkpoint: bool = False,
+    medium_weights: tuple[tuple[str, float], ...] = (),
 ) -> dict[int, Evaluation]:
     """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
 
@@ -209,7 +245,8 @@ def run_training(
     (``epochs`` when None). With ``reuse_checkpoint`` the checkpoint's grid side is not
     trained: the existing ``checkpoint``, which must have been made by ``command`` on these
     data, is evaluated on the same held-out split (to finish a sweep without training the
-    checkpoint again).
+    checkpoint again). ``medium_weights`` weigh the shape loss by medium
+    (:attr:`scancloud.classifier_training.TrainConfig.medium_weights`), every grid side's.
 
     Raises
     ------
@@ -223,6 +260,10 @@ def run_training(
     seeds = data_seeds or (seed,)
     data_cfgs = [DataConfig(per_cell=per_cell, ms=tuple(sorted(set(ms))), seed=s) for s in seeds]
     data_cfg = data_cfgs[0]
+    train_cfg = TrainConfig(
+        epochs=epochs, seed=seed, members=members, medium_weights=medium_weights
+    )
+    train_cfg.check_media(data_cfg.media)  # an unknown medium fails before any simulation
     if data_path is not None and data_path.exists():
         data = Dataset.load(str(data_path))
         console.print(f"data: {len(data)} samples from {data_path}")
@@ -237,7 +278,7 @@ def run_training(
         data = Dataset.concat(parts)
         if data_path is not None:
             data.save(str(data_path))
-    train_cfg = TrainConfig(epochs=epochs, seed=seed, members=members)
+
     sweep_cfg = dataclasses.replace(train_cfg, epochs=sweep_epochs or epochs, members=1)
     evals: dict[int, Evaluation] = {}
     # the checkpoint's grid side first, then the others: the report is rewritten after each

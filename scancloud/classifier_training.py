@@ -9,7 +9,7 @@ reported on the detected objects and the no-object clouds, and the detection rat
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,7 +36,12 @@ PIPE_INDEX = SHAPES.index(ShapeClass.PIPE)
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Optimisation of :func:`train_classifier` (``members``: networks averaged)."""
+    """Optimisation of :func:`train_classifier` (``members``: networks averaged).
+
+    ``medium_weights``: ``(medium name, weight)`` pairs that weigh the shape loss of each
+    medium's samples (the loss is then the weighted mean over the batch); media not named
+    weigh 1, and none named is the plain mean.
+    """
 
     epochs: int = 40
     batch_size: int = 64
@@ -48,10 +53,38 @@ class TrainConfig:
     members: int = 1
     seed: int = 0
     net: ClassifierConfig = field(default_factory=ClassifierConfig)
+    medium_weights: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.members < 1 or self.epochs < 1:
             raise ValueError(f"members and epochs must be at least 1, got {self}")
+        if any(not w > 0 for _, w in self.medium_weights):
+            raise ValueError(f"medium weights must be positive, got {self.medium_weights}")
+
+    def check_media(self, media: Sequence[str]) -> None:
+        """Raise ValueError when :attr:`medium_weights` names a medium not in ``media``."""
+        unknown = sorted({name for name, _ in self.medium_weights} - set(media))
+        if unknown:
+            raise ValueError(
+                f"medium weights name {', '.join(unknown)}, not among the data's media "
+                f"{', '.join(media)}"
+            )
+
+    def sample_weights(self, data: Dataset) -> torch.Tensor | None:
+        """Each sample's shape-loss weight from :attr:`medium_weights` (None when none set).
+
+        Raises
+        ------
+        ValueError
+            When a weighted medium is not one of ``data.media``.
+        """
+        if not self.medium_weights:
+            return None
+        self.check_media(data.media)
+        per_medium = np.ones(len(data.media), np.float32)
+        for name, w in self.medium_weights:
+            per_medium[data.media.index(name)] = w
+        return torch.as_tensor(per_medium[data.medium])
 
 
 class Mirror:
@@ -150,6 +183,7 @@ def train_classifier(
     net_cfg = ClassifierConfig(
         **{**cfg.net.__dict__, "m": m, "in_channels": x.shape[1], "n_scalars": s.shape[1]}
     )
+    weights = cfg.sample_weights(data)
     history = History()
     nets = []
     for k in range(cfg.members):
@@ -163,7 +197,7 @@ def train_classifier(
 
         nets.append(
             _train_network(
-                (x, s, torch.as_tensor(shape), torch.as_tensor(material)),
+                (x, s, torch.as_tensor(shape), torch.as_tensor(material), weights),
                 (train_idx, test_idx),
                 net_cfg,
                 cfg,
@@ -176,15 +210,16 @@ def train_classifier(
 
 
 def _train_network(
-    tensors: tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor],
+    tensors: tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None],
     indices: tuple[np.ndarray, np.ndarray],
     net_cfg: ClassifierConfig,
     cfg: TrainConfig,
     seed: int,
     tick: Callable[[int, float, float], None],
 ) -> SignatureNet:
-    """One network of :func:`train_classifier` (signatures, scalars, shape and material)."""
-    x, s, ys, ym = tensors
+    """One network of :func:`train_classifier` (signatures, scalars, shape, material and the
+    samples' shape-loss weights or None)."""
+    x, s, ys, ym, weights = tensors
     train_idx, test_idx = indices
     dev = device()
     torch.manual_seed(seed)
@@ -197,7 +232,7 @@ def _train_network(
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps = cfg.epochs * math.ceil(train_idx.size / cfg.batch_size)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=max(steps, 1))
-    ce_shape = nn.CrossEntropyLoss()
+    ce_shape = nn.CrossEntropyLoss(reduction="mean" if weights is None else "none")
     ce_material = nn.CrossEntropyLoss(ignore_index=-1)
     gen = torch.Generator().manual_seed(seed)
     mirror = Mirror(dev) if cfg.mirror else None
@@ -215,6 +250,9 @@ def _train_network(
                 xb = mirror(xb, gen)
             shape_logits, material_logits = net(xb.contiguous(memory_format=layout), s[b].to(dev))
             loss = ce_shape(shape_logits, ys[b].to(dev))
+            if weights is not None:
+                wb = weights[b].to(dev)
+                loss = (loss * wb).sum() / wb.sum()
             tm = ym[b].to(dev)
             if (tm >= 0).any():
                 loss = loss + cfg.material_weight * ce_material(material_logits, tm)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     ckpt, report = tmp_path / "clf.pt", tmp_path / "report.md"
     args = ["train-classifier", "--per-cell", "2", "--ms", "3,4", "--m", "3", "--epochs", "2"]
     args += ["--sweep-epochs", "1", "--members", "2", "--data-seeds", "1,2"]
+    args += ["--medium-weights", "peplinski_soil=3"]
     args += ["--workers", "1", "--checkpoint", str(ckpt), "--report", str(report)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -29,6 +31,8 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert "by the points in the cloud" in text and ">=300 points" in text
     assert "Material confusion" in text and "the other grid sides of the sweep: 1" in text
     assert "--sweep-epochs 1 --members 2 --seed 1 --data-seeds 1,2" in text
+    assert "--medium-weights peplinski_soil=3`" in text
+    assert "Shape loss weighted by medium: peplinski_soil 3 (the others 1)" in text
     assert "averages 2 networks" in text and "seeds 1, 2" in text
     figures = json.loads(report.with_suffix(".json").read_text())
     # two plans of 2 scenes per (medium, shape): 4 per cell, 1 of each held out
@@ -39,6 +43,7 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert isinstance(clf.net, EnsembleNet) and len(clf.net.members) == 2
     assert extra["history"]["member"] == [0, 0, 1, 1] and extra["train"]["members"] == 2
     assert extra["data_seeds"] == [1, 2]
+    assert extra["train"]["medium_weights"] == [["peplinski_soil", 3.0]]
     # the saved classifier reads a cloud the way the worker will
     rng = np.random.default_rng(5)
     scene = random_scene(rng, medium="dry_sand")
@@ -74,3 +79,19 @@ def test_reuse_checkpoint_evaluates_it_again_and_trains_the_other_sides(tmp_path
     missing = [*args, "--checkpoint", str(tmp_path / "none.pt"), "--reuse-checkpoint"]
     result = runner.invoke(app, missing)
     assert result.exit_code == 2 and "does not exist" in result.output
+
+
+def test_bad_medium_weights_are_refused_before_any_simulation(tmp_path: Path) -> None:
+    base = ["train-classifier", "--checkpoint", str(tmp_path / "c.pt")]
+    base += ["--report", str(tmp_path / "r.md"), "--medium-weights"]
+    for value, message in (
+        ("soil=3", "not among the data's media"),
+        ("peplinski_soil=-1", "positive weight"),
+        ("peplinski_soil", "not medium=weight"),
+        ("wet_sand=2,wet_sand=3", "weighted twice"),
+    ):
+        result = CliRunner().invoke(app, [*base, value])
+        assert result.exit_code == 2, result.output
+        text = " ".join(re.sub("[\u2500-\u257f]", " ", result.output).split())  # no box
+        assert message in text, result.output
+    assert not (tmp_path / "r.md").exists() and not (tmp_path / "c.pt").exists()

@@ -1,5 +1,7 @@
 """Tests of scancloud.classifier_training: labels, split, members and held-out evaluation."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -157,3 +159,54 @@ def test_band_names() -> None:
 def test_train_config_refuses_nothing_to_train(kwargs: dict) -> None:
     with pytest.raises(ValueError, match="at least 1"):
         TrainConfig(**kwargs)
+
+
+def _contradicting_media() -> Dataset:
+    """The toy with wet sand's samples copies of dry sand's, labelled one shape further on."""
+    data = tiny_data(per_cell=12)
+    dry, wet = np.flatnonzero(data.medium == 0), np.flatnonzero(data.medium == 1)
+    sig = data.signatures[M].copy()
+    sig[wet] = sig[dry]
+    scalars = data.scalars.copy()
+    scalars[wet] = scalars[dry]
+    shape = data.shape.copy()
+    shape[wet] = (shape[dry] + 1) % len(SHAPES)
+    material = np.where(shape == NONE_INDEX, -1, np.maximum(data.material, 0))
+    return dataclasses.replace(
+        data,
+        signatures={M: sig},
+        scalars=scalars,
+        shape=shape,
+        material=material,
+        detected=np.ones(len(data), bool),
+    )
+
+
+def test_medium_weights_decide_between_contradicting_media() -> None:
+    data = _contradicting_media()
+    dry = data.medium == 0
+    shapes = []
+    for heavy in ("dry_sand", "wet_sand"):
+        cfg = TrainConfig(
+            epochs=25, batch_size=16, lr=5e-3, net=TINY, medium_weights=((heavy, 20.0),)
+        )
+        clf, _, _ = train_classifier(data, M, cfg)
+        ps, _ = clf.probabilities(data.signatures[M][dry], data.scalars[dry])
+        shapes.append(ps.argmax(1))
+    dry_labels = data.shape[dry]
+    wet_labels = (dry_labels + 1) % len(SHAPES)
+    # each run answers the heavy medium's label for the inputs the two media share
+    assert (shapes[0] == dry_labels).mean() > 0.8
+    assert (shapes[1] == wet_labels).mean() > 0.8
+
+
+def test_sample_weights_follow_the_media_and_refuse_unknown_ones() -> None:
+    data = tiny_data()
+    assert TrainConfig().sample_weights(data) is None
+    w = TrainConfig(medium_weights=(("wet_sand", 3.0),)).sample_weights(data)
+    assert w is not None
+    np.testing.assert_array_equal(w.numpy(), np.where(data.medium == 1, 3.0, 1.0))
+    with pytest.raises(ValueError, match="peplinski_soil, not among the data's media"):
+        TrainConfig(medium_weights=(("peplinski_soil", 2.0),)).sample_weights(data)
+    with pytest.raises(ValueError, match="positive"):
+        TrainConfig(medium_weights=(("wet_sand", 0.0),))
