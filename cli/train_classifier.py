@@ -172,8 +172,9 @@ def parse_medium_weights(text: str, media: Sequence[str]) -> tuple[tuple[str, fl
     Raises
     ------
     ValueError
-        When an item is not ``name=positive number``, a medium is named twice or is not one
-        of ``media``.
+        When an item is not ``name=number``, a medium is named twice, or
+        :class:`~scancloud.classifier_training.TrainConfig` refuses the weights (not positive
+        and finite, or a medium not among ``media``).
     """
     pairs: list[tuple[str, float]] = []
     for item in (t.strip() for t in text.split(",")):
@@ -183,9 +184,9 @@ def parse_medium_weights(text: str, media: Sequence[str]) -> tuple[tuple[str, fl
         try:
             weight = float(value)
         except ValueError:
-            weight = math.nan
-        if not sep or not name.strip() or not weight > 0 or math.isinf(weight):
-            raise ValueError(f"{item!r} is not medium=weight with a positive weight")
+            sep = ""
+        if not sep or not name.strip():
+            raise ValueError(f"{item!r} is not medium=weight")
         pairs.append((name.strip(), weight))
     names = [n for n, _ in pairs]
     if len(set(names)) != len(names):
@@ -278,7 +279,6 @@ def run_training(
         data = Dataset.concat(parts)
         if data_path is not None:
             data.save(str(data_path))
-
     sweep_cfg = dataclasses.replace(train_cfg, epochs=sweep_epochs or epochs, members=1)
     evals: dict[int, Evaluation] = {}
     # the checkpoint's grid side first, then the others: the report is rewritten after each

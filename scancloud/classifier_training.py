@@ -58,8 +58,10 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.members < 1 or self.epochs < 1:
             raise ValueError(f"members and epochs must be at least 1, got {self}")
-        if any(not w > 0 for _, w in self.medium_weights):
-            raise ValueError(f"medium weights must be positive, got {self.medium_weights}")
+        if any(not (w > 0 and math.isfinite(w)) for _, w in self.medium_weights):
+            raise ValueError(
+                f"medium weights must be positive and finite, got {self.medium_weights}"
+            )
 
     def check_media(self, media: Sequence[str]) -> None:
         """Raise ValueError when :attr:`medium_weights` names a medium not in ``media``."""

@@ -86,7 +86,8 @@ def test_bad_medium_weights_are_refused_before_any_simulation(tmp_path: Path) ->
     base += ["--report", str(tmp_path / "r.md"), "--medium-weights"]
     for value, message in (
         ("soil=3", "not among the data's media"),
-        ("peplinski_soil=-1", "positive weight"),
+        ("peplinski_soil=-1", "must be positive and finite"),
+        ("peplinski_soil=inf", "must be positive and finite"),
         ("peplinski_soil", "not medium=weight"),
         ("wet_sand=2,wet_sand=3", "weighted twice"),
     ):
