@@ -5,22 +5,23 @@ from __future__ import annotations
 import json
 import math
 import time
+from functools import partial
 from pathlib import Path
 
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from scancloud.env import EnvConfig, SurveyEnv
-from scancloud.survey_eval import EpisodeRecord, evaluate_policies, held_out_seeds, summarise
-from scancloud.survey_policies import (
-    ActorPolicy,
-    FrontierPolicy,
-    LawnmowerPolicy,
-    RandomWalkPolicy,
-    SurveyPolicy,
+from scancloud.survey_eval import (
+    EpisodeRecord,
+    evaluate_in_processes,
+    held_out_policies,
+    held_out_seeds,
+    summarise,
 )
 
+N_POLICIES = 4
+"""ddpg, lawnmower, random_walk, frontier (:func:`scancloud.survey_eval.held_out_policies`)."""
 TARGET_RATIO = 0.6
 """The learned cart should need at most this share of the lawnmower's A-scans."""
 COLUMNS = (
@@ -105,34 +106,27 @@ def run_evaluation(
     report: Path,
     line_spacing_m: float,
     command: str,
+    workers: int = 1,
 ) -> bool:
-    """Run the four policies on ``scenes`` held-out scenes; print and write the report.
+    """Run the four policies on ``scenes`` held-out scenes in ``workers`` processes; print
+    and write the report.
 
     Returns False (and runs nothing) when the actor checkpoint is missing.
     """
     import torch
 
-    from scancloud.ddpg import DDPGAgent
-
     torch.set_num_threads(1)
     if not checkpoint.is_file():
         console.print(f"[red]no actor checkpoint at {checkpoint}: make it with `scancloud train`")
         return False
-    agent = DDPGAgent.load(checkpoint, device="cpu", actor_only=True)
-    env = SurveyEnv(EnvConfig(split="test"))
-    policies: dict[str, SurveyPolicy] = {
-        "ddpg": ActorPolicy(agent),
-        "lawnmower": LawnmowerPolicy(line_spacing_m),
-        "random_walk": RandomWalkPolicy(seed=0),
-        "frontier": FrontierPolicy(line_spacing_m),
-    }
+    setup = partial(held_out_policies, str(checkpoint), line_spacing_m)
     started = time.perf_counter()
     with Progress(console=console) as bar:
-        task = bar.add_task("episodes", total=scenes * len(policies))
-        records = evaluate_policies(
-            env,
-            policies,
+        task = bar.add_task("episodes", total=scenes * N_POLICIES)
+        records = evaluate_in_processes(
+            setup,
             held_out_seeds(scenes),
+            workers,
             progress=lambda n: bar.update(task, completed=n),
         )
     summary = summarise(records)

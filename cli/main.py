@@ -555,12 +555,15 @@ def evaluate(
         "docs/results/evaluation.md"
     ),
     line_spacing_m: Annotated[float, typer.Option(help="the lawnmower's line spacing")] = 0.25,
+    workers: Annotated[
+        int, typer.Option(min=1, help="processes sharing the scenes (same records as one)")
+    ] = 2,
 ) -> None:
     """DDPG against a lawnmower, a random walk and its frontier teacher on held-out scenes."""
     from cli.evaluate import run_evaluation
 
     command = f"scancloud evaluate --scenes {scenes}"
-    ok = run_evaluation(console, scenes, checkpoint, report, line_spacing_m, command)
+    ok = run_evaluation(console, scenes, checkpoint, report, line_spacing_m, command, workers)
     raise typer.Exit(0 if ok else 1)
 
 

@@ -16,13 +16,22 @@ Definitions (per episode; object scenes are those with a buried object):
 from __future__ import annotations
 
 import math
+import multiprocessing
 from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
-from scancloud.env import SurveyEnv, is_test_seed
-from scancloud.survey_policies import SurveyPolicy
+from scancloud.env import EnvConfig, SurveyEnv, is_test_seed
+from scancloud.survey_policies import (
+    ActorPolicy,
+    FrontierPolicy,
+    LawnmowerPolicy,
+    RandomWalkPolicy,
+    SurveyPolicy,
+)
 
 
 @dataclass(frozen=True)
@@ -131,6 +140,113 @@ def evaluate_policies(
             if progress:
                 progress(len(records))
     return records
+
+
+PolicySetup = Callable[[], tuple[SurveyEnv, Mapping[str, SurveyPolicy]]]
+"""Builds the environment and the policies one process evaluates with (picklable: a
+module-level function or a :func:`functools.partial` of one)."""
+
+_WORKER: dict[str, tuple[SurveyEnv, Mapping[str, SurveyPolicy]]] = {}
+"""A worker process's environment and policies (``"setup"``), built once when it starts."""
+
+
+def held_out_policies(
+    checkpoint: str | None,
+    line_spacing_m: float = 0.25,
+    env_config: EnvConfig | None = None,
+) -> tuple[SurveyEnv, dict[str, SurveyPolicy]]:
+    """The environment on held-out scenes and the policies ``scancloud evaluate`` compares.
+
+    Parameters
+    ----------
+    checkpoint : str or None
+        The DDPG actor (``ddpg``, first); None leaves it out.
+    line_spacing_m : float
+        The lawnmower's and the frontier survey's line spacing, m.
+    env_config : EnvConfig, optional
+        The environment (``EnvConfig(split="test")`` when None); its split must be ``test``.
+
+    Returns
+    -------
+    env, policies
+        ``ddpg`` (with a checkpoint), ``lawnmower``, ``random_walk``, ``frontier``.
+    """
+    from scancloud.ddpg import DDPGAgent
+
+    cfg = env_config or EnvConfig(split="test")
+    if cfg.split != "test":
+        raise ValueError(f"held-out evaluation needs split='test', not {cfg.split!r}")
+    policies: dict[str, SurveyPolicy] = {}
+    if checkpoint is not None:
+        agent = DDPGAgent.load(Path(checkpoint), device="cpu", actor_only=True)
+        policies["ddpg"] = ActorPolicy(agent)
+    policies["lawnmower"] = LawnmowerPolicy(line_spacing_m)
+    policies["random_walk"] = RandomWalkPolicy(seed=0)
+    policies["frontier"] = FrontierPolicy(line_spacing_m)
+    return SurveyEnv(cfg), policies
+
+
+def _start_worker(setup: PolicySetup) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    _WORKER["setup"] = setup()
+
+
+def _scene_records(index: int, scene_seed: int) -> list[EpisodeRecord]:
+    env, policies = _WORKER["setup"]
+    return [run_episode(env, p, name, scene_seed, seed=index) for name, p in policies.items()]
+
+
+def evaluate_in_processes(
+    setup: PolicySetup,
+    scene_seeds: Iterable[int],
+    workers: int,
+    progress: Callable[[int], None] | None = None,
+) -> list[EpisodeRecord]:
+    """:func:`evaluate_policies` with the scenes shared among ``workers`` processes.
+
+    Each process builds its environment and policies once with ``setup``; every scene keeps
+    the episode seed it has in the serial run (its index), so the records are the serial
+    run's, in the same order, as long as no policy carries state from one episode to the
+    next (the shipped ones do not).
+
+    Parameters
+    ----------
+    setup : callable
+        ``() -> (env, policies)``, see :data:`PolicySetup`.
+    scene_seeds : iterable of int
+        Held-out scene seeds.
+    workers : int
+        Processes (1: in this process).
+    progress : callable, optional
+        Called with the number of records so far.
+
+    Raises
+    ------
+    ValueError
+        When a scene seed is not a held-out one, or ``workers < 1``.
+    """
+    seeds = list(scene_seeds)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    for s in seeds:
+        if not is_test_seed(s):
+            raise ValueError(f"scene seed {s} is a training seed, not a held-out one")
+    if workers == 1:
+        env, policies = setup()
+        return evaluate_policies(env, policies, seeds, progress)
+    by_scene: dict[int, list[EpisodeRecord]] = {}
+    done = 0
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, context, _start_worker, (setup,)) as pool:
+        futures = {pool.submit(_scene_records, k, s): k for k, s in enumerate(seeds)}
+        for future in as_completed(futures):
+            by_scene[futures[future]] = future.result()
+            done += len(by_scene[futures[future]])
+            if progress:
+                progress(done)
+    return [r for k in range(len(seeds)) for r in by_scene[k]]
 
 
 def _median(values: list[float]) -> float:

@@ -122,11 +122,14 @@ class RandomWalkPolicy:
     """
 
     def __init__(self, seed: int = 0, max_turn_rad: float = 0.5 * math.pi) -> None:
+        self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.max_turn_rad = max_turn_rad
 
     def reset(self, env: SurveyEnv) -> None:
-        """Nothing to plan."""
+        """Seed the walk from ``seed`` and the episode's scene: an episode's walk does not
+        depend on the episodes before it (so evaluations split over processes agree)."""
+        self.rng = np.random.default_rng((self.seed, env.scene_seed))
 
     def act(self, env: SurveyEnv, observation: np.ndarray | None = None) -> np.ndarray:
         """Turn by a random angle; random speed and stacks."""

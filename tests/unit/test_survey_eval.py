@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import json
 import math
+from functools import partial
 
+import numpy as np
 import pytest
 
 from scancloud.env import EnvConfig, SurveyEnv
 from scancloud.survey_eval import (
     EpisodeRecord,
+    evaluate_in_processes,
     evaluate_policies,
+    held_out_policies,
     held_out_seeds,
     run_episode,
     summarise,
@@ -87,3 +92,40 @@ def test_episode_records_the_first_correct_analysis() -> None:
     assert r.label == "box" and r.correct
     assert 0 < r.ascans_to_correct <= r.ascans
     assert r.distance_to_correct_m <= r.distance_m
+
+
+def test_processes_give_the_serial_records_in_scene_order() -> None:
+    setup = partial(held_out_policies, None, 0.25, EnvConfig(max_steps=12, split="test"))
+    seeds = [0, 5, 10]
+    env, policies = setup()
+    assert list(policies) == ["lawnmower", "random_walk", "frontier"]
+    serial = evaluate_policies(env, policies, seeds)
+    counts: list[int] = []
+    parallel = evaluate_in_processes(setup, seeds, workers=2, progress=counts.append)
+    # NaN-safe comparison of every field, the random walk's headings included
+    assert json.dumps([r.to_dict() for r in parallel]) == json.dumps([r.to_dict() for r in serial])
+    assert counts[-1] == len(serial) == 9
+    with pytest.raises(ValueError, match="training seed"):
+        evaluate_in_processes(setup, [0, 3], workers=2)
+    with pytest.raises(ValueError, match="workers"):
+        evaluate_in_processes(setup, seeds, workers=0)
+
+
+def test_random_walk_depends_on_its_scene_not_on_the_episodes_before() -> None:
+    env = SurveyEnv(EnvConfig(max_steps=5, split="test"))
+    walk = RandomWalkPolicy(seed=2)
+
+    def actions(scene_seed: int) -> np.ndarray:
+        env.reset(seed=0, options={"scene_seed": scene_seed})
+        walk.reset(env)
+        return np.array([walk.act(env) for _ in range(3)])
+
+    first = actions(5)
+    actions(10)
+    np.testing.assert_array_equal(actions(5), first)
+    assert not np.array_equal(actions(10), first)
+
+
+def test_held_out_policies_refuse_training_scenes() -> None:
+    with pytest.raises(ValueError, match="split='test'"):
+        held_out_policies(None, env_config=EnvConfig(split="train"))
