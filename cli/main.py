@@ -472,6 +472,15 @@ def train_classifier(
             "--m side again (the other sides are trained)"
         ),
     ] = False,
+    block_share: Annotated[
+        float,
+        typer.Option(
+            min=0.0,
+            max=0.7,
+            help="share of scenes surveyed over a block of cells around the object (the "
+            "clouds of an adaptive survey; 0.3 of them are partial paths already)",
+        ),
+    ] = 0.0,
 ) -> None:
     """Simulate labelled ScanClouds, train the classifier per grid side, report, save."""
     from cli.train_classifier import NotReusableError, parse_medium_weights, run_training
@@ -490,6 +499,7 @@ def train_classifier(
         + f"--seed {seed}"
         + (f" --data-seeds {','.join(map(str, seeds))}" if seeds else "")
         + (f" --medium-weights {','.join(f'{k}={w:g}' for k, w in weights)}" if weights else "")
+        + (f" --block-share {block_share:g}" if block_share else "")
     )
     try:
         run_training(
@@ -509,6 +519,7 @@ def train_classifier(
             seeds,
             reuse_checkpoint,
             weights,
+            block_share,
         )
     except NotReusableError as exc:
         console.print(f"[red]{exc}[/red]", soft_wrap=True)

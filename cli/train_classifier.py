@@ -78,7 +78,16 @@ def report_markdown(
         + f", {len(SHAPES)} shapes x "
         f"{len(data_cfg.media)} media; {100 * data_cfg.partial_share:.0f} % surveyed along a "
         f"partial path ({data_cfg.partial_fraction[0]:.0%}-{data_cfg.partial_fraction[1]:.0%} "
-        f"of the lawnmower); lawnmower {data_cfg.line_spacing_m} m x {data_cfg.trace_spacing_m} "
+        "of the lawnmower)"
+        + (
+            f", {100 * data_cfg.block_share:.0f} % over a block of "
+            f"{data_cfg.block_cells[0]}-{data_cfg.block_cells[1]} x "
+            f"{data_cfg.block_cells[0]}-{data_cfg.block_cells[1]} cells of "
+            f"{data_cfg.block_cell_m} m around the object (counted as partial)"
+            if data_cfg.block_share
+            else ""
+        )
+        + f"; lawnmower {data_cfg.line_spacing_m} m x {data_cfg.trace_spacing_m} "
         f"m; {'seeds ' + ', '.join(map(str, seeds)) if len(seeds) > 1 else f'seed {seeds[0]}'}"
         f". Held-out split {train_cfg.test_share:.0%} stratified by "
         f"(medium, shape): {ev.n_test} scenes never trained on. Epochs {train_cfg.epochs}"
@@ -234,6 +243,7 @@ def run_training(
     data_seeds: tuple[int, ...] | None = None,
     reuse_checkpoint: bool = False,
     medium_weights: tuple[tuple[str, float], ...] = (),
+    block_share: float = 0.0,
 ) -> dict[int, Evaluation]:
     """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
 
@@ -247,7 +257,9 @@ def run_training(
     trained: the existing ``checkpoint``, which must have been made by ``command`` on these
     data, is evaluated on the same held-out split (to finish a sweep without training the
     checkpoint again). ``medium_weights`` weigh the shape loss by medium
-    (:attr:`scancloud.classifier_training.TrainConfig.medium_weights`), every grid side's.
+    (:attr:`scancloud.classifier_training.TrainConfig.medium_weights`), every grid side's;
+    ``block_share`` of the scenes are surveyed over a block of cells around the object
+    (:attr:`scancloud.shape_data.DataConfig.block_share`).
 
     Raises
     ------
@@ -259,7 +271,10 @@ def run_training(
     if main_m not in ms:
         ms = (*ms, main_m)
     seeds = data_seeds or (seed,)
-    data_cfgs = [DataConfig(per_cell=per_cell, ms=tuple(sorted(set(ms))), seed=s) for s in seeds]
+    data_cfgs = [
+        DataConfig(per_cell=per_cell, ms=tuple(sorted(set(ms))), seed=s, block_share=block_share)
+        for s in seeds
+    ]
     data_cfg = data_cfgs[0]
     train_cfg = TrainConfig(
         epochs=epochs, seed=seed, members=members, medium_weights=medium_weights

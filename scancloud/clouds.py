@@ -13,6 +13,7 @@ classifier, and the observations of the learning environment.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -20,9 +21,9 @@ import numpy.typing as npt
 
 from scancloud.amplitude import Acquisition, AmplitudeConfig, CartState, analyse, envelope
 from scancloud.forward import simulate_ascans
-from scancloud.scene import Scene
+from scancloud.scene import Area, Scene
 from scancloud.shapes import with_objects
-from scancloud.trajectory import Trajectory
+from scancloud.trajectory import Trajectory, lawnmower
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -221,3 +222,60 @@ def partial_path(path: Trajectory, fraction: float, rng: np.random.Generator) ->
     start = int(rng.integers(0, n - k + 1))
     sl = slice(start, start + k)
     return Trajectory(path.x_m[sl], path.y_m[sl], path.heading_rad[sl])
+
+
+def block_path(
+    area: Area,
+    centre_m: tuple[float, float],
+    cells: tuple[int, int],
+    rng: np.random.Generator,
+    cell_m: float = 0.5,
+    line_spacing_m: float = 0.25,
+    trace_spacing_m: float = 0.05,
+) -> Trajectory:
+    """A lawnmower over a random block of map cells holding ``centre_m`` (an adaptive survey).
+
+    What an echo-seeking survey such as :mod:`scancloud.frontier` leaves once it has found an
+    object: a few cells of the area around the echoes surveyed densely in lawnmower lines, the
+    rest not at all. The block is ``nx`` by ``ny`` cells (each drawn uniformly from
+    ``cells``), placed uniformly among the positions that hold the cell of ``centre_m`` and
+    clipped to the area.
+
+    Parameters
+    ----------
+    area : Area
+        The survey area, whose corner the cells start from.
+    centre_m : tuple of 2 floats
+        A point the block holds (the object's plan centre), m.
+    cells : tuple of 2 ints
+        Smallest and largest side of the block, in cells (``1 <= low <= high``).
+    rng : numpy.random.Generator
+        Draws the block's sides and position.
+    cell_m : float
+        Side of a cell, m (the observation's coarse map: 4 m / 8).
+    line_spacing_m, trace_spacing_m : float
+        The lawnmower's spacings, m.
+
+    Returns
+    -------
+    Trajectory
+        The lawnmower over the block (see :func:`scancloud.trajectory.lawnmower`).
+    """
+    lo, hi = cells
+    if not 1 <= lo <= hi:
+        raise ValueError(f"cells must satisfy 1 <= low <= high, got {cells}")
+    if cell_m <= 0:
+        raise ValueError(f"cell_m must be > 0, got {cell_m}")
+    bounds = []
+    for origin, end, c in (
+        (area.x_min_m, area.x_max_m, centre_m[0]),
+        (area.y_min_m, area.y_max_m, centre_m[1]),
+    ):
+        n_cells = max(1, math.ceil((end - origin) / cell_m - 1e-9))
+        home = min(max(int((c - origin) // cell_m), 0), n_cells - 1)
+        side = int(rng.integers(lo, hi + 1))
+        first = int(rng.integers(home - side + 1, home + 1))
+        first, last = max(first, 0), min(first + side, n_cells)
+        bounds.append((origin + first * cell_m, min(origin + last * cell_m, end)))
+    (x0, x1), (y0, y1) = bounds
+    return lawnmower(Area(x0, x1, y0, y1), line_spacing_m, trace_spacing_m)

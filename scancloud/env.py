@@ -51,7 +51,7 @@ from scancloud.observation import (
     observation_bounds,
 )
 from scancloud.rewards import RewardWeights, combine_rewards
-from scancloud.scene import Area, Box, BuriedObject, Pipe, Scene, ShapeClass, Sphere
+from scancloud.scene import Area, Scene, ShapeClass, object_plan_box
 from scancloud.shape_data import DEPTH_BY_MEDIUM
 from scancloud.shapes import SceneDistribution, random_scene
 
@@ -173,30 +173,6 @@ def scene_for_seed(scene_seed: int, dist: SceneDistribution) -> Scene:
     medium = dist.media[int(rng.integers(len(dist.media)))]
     d = replace(dist, depth_m=DEPTH_BY_MEDIUM.get(medium, dist.depth_m))
     return random_scene(rng, d, medium=medium)
-
-
-def object_plan_box(objects: tuple[BuriedObject, ...]) -> tuple[float, float, float, float] | None:
-    """``(x_min, y_min, x_max, y_max)`` of the objects' plan footprint, m (None without)."""
-    xs: list[float] = []
-    ys: list[float] = []
-    for o in objects:
-        if isinstance(o, Sphere):
-            (cx, cy, _), r = o.centre_m, o.radius_m
-            xs += [cx - r, cx + r]
-            ys += [cy - r, cy + r]
-        elif isinstance(o, Pipe):
-            r = o.radius_m
-            xs += [o.start_m[0] - r, o.start_m[0] + r, o.end_m[0] - r, o.end_m[0] + r]
-            ys += [o.start_m[1] - r, o.start_m[1] + r, o.end_m[1] - r, o.end_m[1] + r]
-        elif isinstance(o, Box):
-            c, s = math.cos(o.azimuth_rad), math.sin(o.azimuth_rad)
-            hx, hy = 0.5 * o.size_m[0], 0.5 * o.size_m[1]
-            for u, v in ((hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)):
-                xs.append(o.centre_m[0] + c * u - s * v)
-                ys.append(o.centre_m[1] + s * u + c * v)
-    if not xs:
-        return None
-    return min(xs), min(ys), max(xs), max(ys)
 
 
 def plan_iou(a: tuple[float, ...] | None, b: tuple[float, ...] | None) -> float:

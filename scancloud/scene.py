@@ -7,6 +7,7 @@ with :meth:`Scene.to_dict` and :meth:`Scene.from_dict`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from enum import Enum, StrEnum
 from typing import Any
@@ -312,6 +313,30 @@ class Scene:
             clutter_seed=int(d["clutter_seed"]),
             label=ShapeClass(d["label"]),
         )
+
+
+def object_plan_box(objects: tuple[BuriedObject, ...]) -> tuple[float, float, float, float] | None:
+    """``(x_min, y_min, x_max, y_max)`` of the objects' plan footprint, m (None without)."""
+    xs: list[float] = []
+    ys: list[float] = []
+    for o in objects:
+        if isinstance(o, Sphere):
+            (cx, cy, _), r = o.centre_m, o.radius_m
+            xs += [cx - r, cx + r]
+            ys += [cy - r, cy + r]
+        elif isinstance(o, Pipe):
+            r = o.radius_m
+            xs += [o.start_m[0] - r, o.start_m[0] + r, o.end_m[0] - r, o.end_m[0] + r]
+            ys += [o.start_m[1] - r, o.start_m[1] + r, o.end_m[1] - r, o.end_m[1] + r]
+        elif isinstance(o, Box):
+            c, s = math.cos(o.azimuth_rad), math.sin(o.azimuth_rad)
+            hx, hy = 0.5 * o.size_m[0], 0.5 * o.size_m[1]
+            for u, v in ((hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)):
+                xs.append(o.centre_m[0] + c * u - s * v)
+                ys.append(o.centre_m[1] + s * u + c * v)
+    if not xs:
+        return None
+    return min(xs), min(ys), max(xs), max(ys)
 
 
 def _infer_label(objects: tuple[BuriedObject, ...]) -> ShapeClass:

@@ -23,10 +23,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from scancloud.analysis import AnalysisConfig, analyse_cloud, described_signature
-from scancloud.clouds import ScanCloud, partial_path, survey_cloud
+from scancloud.clouds import ScanCloud, block_path, partial_path, survey_cloud
 from scancloud.labels import MATERIALS, SHAPES
 from scancloud.medium import DEFAULT_MEDIA
-from scancloud.scene import Box, BuriedObject, Pipe, Scene, ShapeClass, Sphere
+from scancloud.scene import Box, BuriedObject, Pipe, Scene, ShapeClass, Sphere, object_plan_box
 from scancloud.shapes import SceneDistribution, random_scene
 from scancloud.trajectory import lawnmower
 
@@ -61,6 +61,15 @@ class DataConfig:
         Share of samples surveyed along a partial path.
     partial_fraction : tuple of 2 floats
         Range of the share of the full path a partial survey covers.
+    block_share : float
+        Share of samples surveyed over a block of cells around the object instead
+        (:func:`scancloud.clouds.block_path`: the clouds an echo-seeking adaptive survey
+        leaves); counted as partial coverage. 0 draws nothing for it, so the data of a
+        configuration without blocks stay what they were.
+    block_cells : tuple of 2 ints
+        Smallest and largest side of a block, in cells of ``block_cell_m``.
+    block_cell_m : float
+        Side of a block's cell, m (the observation's map cell).
     line_spacing_m, trace_spacing_m : float
         Lawnmower of the full-coverage survey.
     ms : tuple of int
@@ -76,6 +85,9 @@ class DataConfig:
     per_cell: int = 40
     partial_share: float = 0.3
     partial_fraction: tuple[float, float] = (0.3, 0.7)
+    block_share: float = 0.0
+    block_cells: tuple[int, int] = (1, 4)
+    block_cell_m: float = 0.5
     line_spacing_m: float = 0.25
     trace_spacing_m: float = 0.05
     ms: tuple[int, ...] = (3, 4, 5, 8, 11)
@@ -83,6 +95,14 @@ class DataConfig:
     shapes: tuple[ShapeClass, ...] = SHAPES
     seed: int = 0
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
+
+    def __post_init__(self) -> None:
+        shares = (self.partial_share, self.block_share)
+        if min(shares) < 0 or sum(shares) > 1:
+            raise ValueError(
+                f"partial_share {self.partial_share} and block_share {self.block_share} must be "
+                "non-negative with a sum of at most 1"
+            )
 
 
 @dataclass
@@ -226,6 +246,17 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
     partial = bool(rng.random() < cfg.partial_share)
     if partial:
         path = partial_path(path, float(rng.uniform(*cfg.partial_fraction)), rng)
+    elif cfg.block_share > 0 and rng.random() * (1 - cfg.partial_share) < cfg.block_share:
+        partial = True
+        path = block_path(
+            scene.area,
+            _block_centre(scene, rng),
+            cfg.block_cells,
+            rng,
+            cfg.block_cell_m,
+            cfg.line_spacing_m,
+            cfg.trace_spacing_m,
+        )
     cloud = survey_cloud(scene, path, rng)
     acfg = cfg.analysis.for_medium(scene.medium)
     an = analyse_cloud(
@@ -258,6 +289,15 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
         "azimuth_true": azimuth,
         "azimuth_est": math.nan if props is None else props.orientation_deg,
     }
+
+
+def _block_centre(scene: Scene, rng: np.random.Generator) -> tuple[float, float]:
+    """The centre of the objects' plan footprint; a random point of the area without one."""
+    box = object_plan_box(scene.objects)
+    if box is None:
+        a = scene.area
+        return float(rng.uniform(a.x_min_m, a.x_max_m)), float(rng.uniform(a.y_min_m, a.y_max_m))
+    return 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
 
 
 def _sample_star(args: tuple) -> dict:

@@ -22,7 +22,7 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     ckpt, report = tmp_path / "clf.pt", tmp_path / "report.md"
     args = ["train-classifier", "--per-cell", "2", "--ms", "3,4", "--m", "3", "--epochs", "2"]
     args += ["--sweep-epochs", "1", "--members", "2", "--data-seeds", "1,2"]
-    args += ["--medium-weights", "peplinski_soil=3"]
+    args += ["--medium-weights", "peplinski_soil=3", "--block-share", "0.2"]
     args += ["--workers", "1", "--checkpoint", str(ckpt), "--report", str(report)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -31,7 +31,8 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert "by the points in the cloud" in text and ">=300 points" in text
     assert "Material confusion" in text and "the other grid sides of the sweep: 1" in text
     assert "--sweep-epochs 1 --members 2 --seed 1 --data-seeds 1,2" in text
-    assert "--medium-weights peplinski_soil=3`" in text
+    assert "--medium-weights peplinski_soil=3 --block-share 0.2`" in text
+    assert "20 % over a block of 1-4 x 1-4 cells of 0.5 m around the object" in text
     assert "Shape loss weighted by medium: peplinski_soil 3 (the others 1)" in text
     assert "averages 2 networks" in text and "seeds 1, 2" in text
     figures = json.loads(report.with_suffix(".json").read_text())
@@ -42,7 +43,7 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert clf.config.m == 3 and extra["analysis"]["m"] == 8  # the RoI/signature settings used
     assert isinstance(clf.net, EnsembleNet) and len(clf.net.members) == 2
     assert extra["history"]["member"] == [0, 0, 1, 1] and extra["train"]["members"] == 2
-    assert extra["data_seeds"] == [1, 2]
+    assert extra["data_seeds"] == [1, 2] and extra["data"]["block_share"] == 0.2
     assert extra["train"]["medium_weights"] == [["peplinski_soil", 3.0]]
     # the saved classifier reads a cloud the way the worker will
     rng = np.random.default_rng(5)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from scancloud.amplitude import depth_from_twt
-from scancloud.clouds import ScanCloud, acquisition, partial_path, survey_cloud
+from scancloud.clouds import ScanCloud, acquisition, block_path, partial_path, survey_cloud
 from scancloud.medium import Medium
 from scancloud.scene import Antenna, Area, ObjectMaterial, Scene, Sphere
 from scancloud.trajectory import Trajectory, lawnmower
@@ -273,3 +273,38 @@ def test_scene_without_objects_keeps_medium() -> None:
     scene = sphere_scene(clutter=0.2)
     bare = dataclasses.replace(scene, objects=(), label=None)
     assert bare.medium == scene.medium
+
+
+def test_block_path_of_one_corner_cell_is_its_lawnmower() -> None:
+    area = Area(0.0, 4.0, 0.0, 4.0)
+    p = block_path(area, (0.1, 0.1), (1, 1), np.random.default_rng(0))
+    # three lines (y = 0, 0.25, 0.5) of eleven traces (x = 0 ... 0.5), boustrophedon
+    np.testing.assert_allclose(np.unique(p.y_m), [0.0, 0.25, 0.5])
+    np.testing.assert_allclose(p.x_m[:11], np.arange(11) * 0.05, atol=1e-12)
+    np.testing.assert_allclose(p.x_m[11:22], np.arange(11)[::-1] * 0.05, atol=1e-12)
+    np.testing.assert_allclose(p.heading_rad[11:22], np.pi)
+    assert len(p) == 33
+
+
+def test_block_paths_hold_the_centre_within_their_sides_and_the_area() -> None:
+    area = Area(0.0, 4.0, 0.0, 4.0)
+    rng = np.random.default_rng(3)
+    sides = set()
+    for _ in range(200):
+        c = (float(rng.uniform(0, 4)), float(rng.uniform(0, 4)))
+        p = block_path(area, c, (1, 4), rng)
+        x0, x1, y0, y1 = p.x_m.min(), p.x_m.max(), p.y_m.min(), p.y_m.max()
+        assert 0 <= x0 and x1 <= 4 and 0 <= y0 and y1 <= 4
+        # the cell of the centre is inside the block (to the last trace of its lines)
+        assert x0 <= (c[0] // 0.5) * 0.5 + 1e-9 and (c[0] // 0.5 + 1) * 0.5 <= x1 + 0.05 + 1e-9
+        assert y0 <= (c[1] // 0.5) * 0.5 + 1e-9 and (c[1] // 0.5 + 1) * 0.5 <= y1 + 1e-9
+        assert x1 - x0 <= 2.0 + 1e-9 and y1 - y0 <= 2.0 + 1e-9  # at most four cells
+        sides.add(round((y1 - y0) / 0.5))
+    assert sides == {1, 2, 3, 4}  # every side is drawn (some clipped at the edges)
+    a = block_path(area, (2.2, 1.3), (2, 3), np.random.default_rng(5))
+    b = block_path(area, (2.2, 1.3), (2, 3), np.random.default_rng(5))
+    np.testing.assert_array_equal(a.x_m, b.x_m)
+    with pytest.raises(ValueError, match="cells"):
+        block_path(area, (1.0, 1.0), (0, 2), rng)
+    with pytest.raises(ValueError, match="cells"):
+        block_path(area, (1.0, 1.0), (3, 2), rng)

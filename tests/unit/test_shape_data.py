@@ -225,3 +225,20 @@ def test_dataset_concat_refuses_mismatched_parts(tiny: Dataset) -> None:
     other = Dataset(**{**vars(tiny), "media": ("wet_sand",)})
     with pytest.raises(ValueError, match="media"):
         Dataset.concat([tiny, other])
+
+
+def test_block_samples_are_partial_clouds_over_a_few_cells() -> None:
+    full = DataConfig(per_cell=1, ms=(3,), media=("dry_sand",), partial_share=0.0)
+    block = DataConfig(
+        per_cell=1, ms=(3,), media=("dry_sand",), partial_share=0.0, block_share=1.0
+    )
+    a = make_sample(full, 0, "dry_sand", ShapeClass.SPHERE)
+    b = make_sample(block, 0, "dry_sand", ShapeClass.SPHERE)
+    assert not a["partial"] and b["partial"]
+    # the same scene: one to four cells of 0.5 m hold fewer traces, hence fewer points
+    assert a["depth_true"] == b["depth_true"]
+    assert 0 < b["n_points"] < a["n_points"]
+    with pytest.raises(ValueError, match="at most 1"):
+        DataConfig(partial_share=0.5, block_share=0.6)
+    with pytest.raises(ValueError, match="non-negative"):
+        DataConfig(block_share=-0.1)
