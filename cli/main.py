@@ -481,6 +481,15 @@ def train_classifier(
             "clouds of an adaptive survey; 0.3 of them are partial paths already)",
         ),
     ] = 0.0,
+    frontier_share: Annotated[
+        float,
+        typer.Option(
+            min=0.0,
+            max=0.7,
+            help="share of scenes surveyed along the path the frontier survey drives over them "
+            "(the adaptive cart's clouds)",
+        ),
+    ] = 0.0,
 ) -> None:
     """Simulate labelled ScanClouds, train the classifier per grid side, report, save."""
     from cli.train_classifier import NotReusableError, parse_medium_weights, run_training
@@ -500,7 +509,14 @@ def train_classifier(
         + (f" --data-seeds {','.join(map(str, seeds))}" if seeds else "")
         + (f" --medium-weights {','.join(f'{k}={w:g}' for k, w in weights)}" if weights else "")
         + (f" --block-share {block_share:g}" if block_share else "")
+        + (f" --frontier-share {frontier_share:g}" if frontier_share else "")
     )
+    if 0.3 + block_share + frontier_share > 1:
+        raise typer.BadParameter(
+            f"--block-share {block_share:g} and --frontier-share {frontier_share:g} leave "
+            "no room beside the 0.3 of partial paths (their sum is at most 0.7)",
+            param_hint="--frontier-share",
+        )
     try:
         run_training(
             console,
@@ -520,6 +536,7 @@ def train_classifier(
             reuse_checkpoint,
             weights,
             block_share,
+            frontier_share,
         )
     except NotReusableError as exc:
         console.print(f"[red]{exc}[/red]", soft_wrap=True)

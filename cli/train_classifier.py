@@ -87,6 +87,13 @@ def report_markdown(
             if data_cfg.block_share
             else ""
         )
+        + (
+            f", {100 * data_cfg.frontier_share:.0f} % along the frontier survey's path over "
+            f"the scene ({data_cfg.frontier_steps[0]}-{data_cfg.frontier_steps[1]} steps; "
+            "counted as partial)"
+            if data_cfg.frontier_share
+            else ""
+        )
         + f"; lawnmower {data_cfg.line_spacing_m} m x {data_cfg.trace_spacing_m} "
         f"m; {'seeds ' + ', '.join(map(str, seeds)) if len(seeds) > 1 else f'seed {seeds[0]}'}"
         f". Held-out split {train_cfg.test_share:.0%} stratified by "
@@ -244,6 +251,7 @@ def run_training(
     reuse_checkpoint: bool = False,
     medium_weights: tuple[tuple[str, float], ...] = (),
     block_share: float = 0.0,
+    frontier_share: float = 0.0,
 ) -> dict[int, Evaluation]:
     """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
 
@@ -259,7 +267,8 @@ def run_training(
     checkpoint again). ``medium_weights`` weigh the shape loss by medium
     (:attr:`scancloud.classifier_training.TrainConfig.medium_weights`), every grid side's;
     ``block_share`` of the scenes are surveyed over a block of cells around the object
-    (:attr:`scancloud.shape_data.DataConfig.block_share`).
+    (:attr:`scancloud.shape_data.DataConfig.block_share`), ``frontier_share`` along the
+    frontier survey's path (:attr:`~scancloud.shape_data.DataConfig.frontier_share`).
 
     Raises
     ------
@@ -272,7 +281,13 @@ def run_training(
         ms = (*ms, main_m)
     seeds = data_seeds or (seed,)
     data_cfgs = [
-        DataConfig(per_cell=per_cell, ms=tuple(sorted(set(ms))), seed=s, block_share=block_share)
+        DataConfig(
+            per_cell=per_cell,
+            ms=tuple(sorted(set(ms))),
+            seed=s,
+            block_share=block_share,
+            frontier_share=frontier_share,
+        )
         for s in seeds
     ]
     data_cfg = data_cfgs[0]

@@ -456,9 +456,16 @@ class SurveyEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Draw a scene (or take ``options["scene_seed"]``) and place the cart on its edge."""
+        """Draw a scene (or take ``options["scene_seed"]``, or a :class:`Scene` of one's own
+        as ``options["scene"]``, whose seed in ``info`` is -1) and place the cart on its edge."""
         super().reset(seed=seed)
         options = options or {}
+        if "scene" in options:
+            scene = options["scene"]
+            if not isinstance(scene, Scene):
+                raise TypeError(f"options['scene'] must be a Scene, not {type(scene).__name__}")
+            self._start(scene, -1)
+            return self._observation(), self._info()
         if "scene_seed" in options:
             scene_seed = int(options["scene_seed"])
         else:

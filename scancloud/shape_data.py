@@ -70,6 +70,12 @@ class DataConfig:
         Smallest and largest side of a block, in cells of ``block_cell_m``.
     block_cell_m : float
         Side of a block's cell, m (the observation's map cell).
+    frontier_share : float
+        Share of samples surveyed along the path the frontier survey drives over the scene
+        (:func:`scancloud.adaptive_paths.frontier_path`: the adaptive cart's clouds, transit
+        lines across the survey lines included); counted as partial coverage. 0 draws nothing.
+    frontier_steps : tuple of 2 ints
+        Range of the frontier survey's steps (drawn uniformly).
     line_spacing_m, trace_spacing_m : float
         Lawnmower of the full-coverage survey.
     ms : tuple of int
@@ -88,6 +94,8 @@ class DataConfig:
     block_share: float = 0.0
     block_cells: tuple[int, int] = (1, 4)
     block_cell_m: float = 0.5
+    frontier_share: float = 0.0
+    frontier_steps: tuple[int, int] = (20, 170)
     line_spacing_m: float = 0.25
     trace_spacing_m: float = 0.05
     ms: tuple[int, ...] = (3, 4, 5, 8, 11)
@@ -97,11 +105,11 @@ class DataConfig:
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
 
     def __post_init__(self) -> None:
-        shares = (self.partial_share, self.block_share)
+        shares = (self.partial_share, self.block_share, self.frontier_share)
         if min(shares) < 0 or sum(shares) > 1:
             raise ValueError(
-                f"partial_share {self.partial_share} and block_share {self.block_share} must be "
-                "non-negative with a sum of at most 1"
+                f"partial_share {self.partial_share}, block_share {self.block_share} and "
+                f"frontier_share {self.frontier_share} must be non-negative with a sum of at most 1"
             )
 
 
@@ -246,17 +254,26 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
     partial = bool(rng.random() < cfg.partial_share)
     if partial:
         path = partial_path(path, float(rng.uniform(*cfg.partial_fraction)), rng)
-    elif cfg.block_share > 0 and rng.random() * (1 - cfg.partial_share) < cfg.block_share:
-        partial = True
-        path = block_path(
-            scene.area,
-            _block_centre(scene, rng),
-            cfg.block_cells,
-            rng,
-            cfg.block_cell_m,
-            cfg.line_spacing_m,
-            cfg.trace_spacing_m,
-        )
+    elif cfg.block_share + cfg.frontier_share > 0:
+        # one more draw, only when asked for, so the data without them stay what they were
+        kind = rng.random() * (1 - cfg.partial_share)
+        if kind < cfg.block_share:
+            partial = True
+            path = block_path(
+                scene.area,
+                _block_centre(scene, rng),
+                cfg.block_cells,
+                rng,
+                cfg.block_cell_m,
+                cfg.line_spacing_m,
+                cfg.trace_spacing_m,
+            )
+        elif kind < cfg.block_share + cfg.frontier_share:
+            from scancloud.adaptive_paths import frontier_path  # torch: only when asked for
+
+            partial = True
+            lo, hi = cfg.frontier_steps
+            path = frontier_path(scene, int(rng.integers(lo, hi + 1)), rng)
     cloud = survey_cloud(scene, path, rng)
     acfg = cfg.analysis.for_medium(scene.medium)
     an = analyse_cloud(

@@ -23,6 +23,7 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     args = ["train-classifier", "--per-cell", "2", "--ms", "3,4", "--m", "3", "--epochs", "2"]
     args += ["--sweep-epochs", "1", "--members", "2", "--data-seeds", "1,2"]
     args += ["--medium-weights", "peplinski_soil=3", "--block-share", "0.2"]
+    args += ["--frontier-share", "0.2"]
     args += ["--workers", "1", "--checkpoint", str(ckpt), "--report", str(report)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -31,7 +32,8 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert "by the points in the cloud" in text and ">=300 points" in text
     assert "Material confusion" in text and "the other grid sides of the sweep: 1" in text
     assert "--sweep-epochs 1 --members 2 --seed 1 --data-seeds 1,2" in text
-    assert "--medium-weights peplinski_soil=3 --block-share 0.2`" in text
+    assert "--medium-weights peplinski_soil=3 --block-share 0.2 --frontier-share 0.2`" in text
+    assert "20 % along the frontier survey's path over the scene (20-170 steps" in text
     assert "20 % over a block of 1-4 x 1-4 cells of 0.5 m around the object" in text
     assert "Shape loss weighted by medium: peplinski_soil 3 (the others 1)" in text
     assert "averages 2 networks" in text and "seeds 1, 2" in text
@@ -44,6 +46,7 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert isinstance(clf.net, EnsembleNet) and len(clf.net.members) == 2
     assert extra["history"]["member"] == [0, 0, 1, 1] and extra["train"]["members"] == 2
     assert extra["data_seeds"] == [1, 2] and extra["data"]["block_share"] == 0.2
+    assert extra["data"]["frontier_share"] == 0.2
     assert extra["train"]["medium_weights"] == [["peplinski_soil", 3.0]]
     # the saved classifier reads a cloud the way the worker will
     rng = np.random.default_rng(5)
@@ -97,3 +100,13 @@ def test_bad_medium_weights_are_refused_before_any_simulation(tmp_path: Path) ->
         text = " ".join(re.sub("[\u2500-\u257f]", " ", result.output).split())  # no box
         assert message in text, result.output
     assert not (tmp_path / "r.md").exists() and not (tmp_path / "c.pt").exists()
+
+
+def test_shares_beyond_the_whole_are_refused_before_any_simulation(tmp_path: Path) -> None:
+    args = ["train-classifier", "--checkpoint", str(tmp_path / "c.pt")]
+    args += ["--report", str(tmp_path / "r.md"), "--block-share", "0.4", "--frontier-share", "0.4"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2, result.output
+    text = " ".join(re.sub("[\u2500-\u257f]", " ", result.output).split())
+    assert "leave no room beside the 0.3 of partial paths" in text, result.output
+    assert not (tmp_path / "r.md").exists()

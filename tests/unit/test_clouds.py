@@ -294,7 +294,7 @@ def test_block_paths_hold_the_centre_within_their_sides_and_the_area() -> None:
         c = (float(rng.uniform(0, 4)), float(rng.uniform(0, 4)))
         p = block_path(area, c, (1, 4), rng)
         x0, x1, y0, y1 = p.x_m.min(), p.x_m.max(), p.y_m.min(), p.y_m.max()
-        assert 0 <= x0 and x1 <= 4 and 0 <= y0 and y1 <= 4
+        assert x0 >= 0 and x1 <= 4 and y0 >= 0 and y1 <= 4
         # the cell of the centre is inside the block (to the last trace of its lines)
         assert x0 <= (c[0] // 0.5) * 0.5 + 1e-9 and (c[0] // 0.5 + 1) * 0.5 <= x1 + 0.05 + 1e-9
         assert y0 <= (c[1] // 0.5) * 0.5 + 1e-9 and (c[1] // 0.5 + 1) * 0.5 <= y1 + 1e-9

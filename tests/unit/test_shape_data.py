@@ -229,9 +229,7 @@ def test_dataset_concat_refuses_mismatched_parts(tiny: Dataset) -> None:
 
 def test_block_samples_are_partial_clouds_over_a_few_cells() -> None:
     full = DataConfig(per_cell=1, ms=(3,), media=("dry_sand",), partial_share=0.0)
-    block = DataConfig(
-        per_cell=1, ms=(3,), media=("dry_sand",), partial_share=0.0, block_share=1.0
-    )
+    block = DataConfig(per_cell=1, ms=(3,), media=("dry_sand",), partial_share=0.0, block_share=1.0)
     a = make_sample(full, 0, "dry_sand", ShapeClass.SPHERE)
     b = make_sample(block, 0, "dry_sand", ShapeClass.SPHERE)
     assert not a["partial"] and b["partial"]
@@ -242,3 +240,20 @@ def test_block_samples_are_partial_clouds_over_a_few_cells() -> None:
         DataConfig(partial_share=0.5, block_share=0.6)
     with pytest.raises(ValueError, match="non-negative"):
         DataConfig(block_share=-0.1)
+
+
+def test_frontier_samples_are_surveyed_along_the_frontier_survey() -> None:
+    cfg = DataConfig(
+        per_cell=1,
+        ms=(3,),
+        media=("wet_sand",),
+        partial_share=0.0,
+        frontier_share=1.0,
+        frontier_steps=(30, 30),
+    )
+    s = make_sample(cfg, 0, "wet_sand", ShapeClass.PIPE)
+    again = make_sample(cfg, 0, "wet_sand", ShapeClass.PIPE)
+    assert s["partial"] and s["n_points"] == again["n_points"] > 0
+    np.testing.assert_array_equal(s["signatures"][3], again["signatures"][3])
+    with pytest.raises(ValueError, match="frontier_share"):
+        DataConfig(partial_share=0.3, block_share=0.4, frontier_share=0.4)
