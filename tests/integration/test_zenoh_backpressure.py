@@ -6,9 +6,11 @@ Two real Zenoh sessions on loopback, configured as every ScanCloud process confi
 (:func:`clients.stream.open_session`). The subscriber reads through a small FIFO channel, as
 the ingest does, and stops reading for a while after a few frames (a long checkpoint); the
 publisher puts fragmented (100 kB) frames with blocking congestion control meanwhile. The
-control cases prove the test can fail: with Zenoh's defaults the same stall loses frames, and
-so does a shorter one under a 2 s lease. (Which of the two closes the link first varies from
-run to run under the defaults; a blocked put alone did not close it reliably within 8 s.)
+control case proves the test can fail: with Zenoh's defaults the same stall loses frames.
+(Which of the two closes the link first varies from run to run under the defaults; a blocked
+put alone did not close it reliably within 8 s. A second control, a 4-8 s stall under a 2 s
+lease, was dropped: with both cores busy the link stayed open in 2 of 6 runs, so it could not
+tell a working test from a broken one.)
 """
 
 from __future__ import annotations
@@ -17,7 +19,6 @@ import struct
 import threading
 import time
 
-import pytest
 import zenoh
 
 from clients.local_service import free_port
@@ -73,14 +74,7 @@ def test_a_stall_longer_than_zenohs_defaults_loses_nothing() -> None:
     assert _stream_through_a_stall(STALL_S) == list(range(N_FRAMES))
 
 
-@pytest.mark.parametrize(
-    ("stall_s", "setting"),
-    [(STALL_S, ZENOH_DEFAULTS), (4.0, {"lease_s": 2.0})],
-    ids=["zenoh-defaults", "short-lease"],
-)
-def test_control_a_short_close_or_lease_does_lose_frames(
-    stall_s: float, setting: dict[str, float]
-) -> None:
-    received = _stream_through_a_stall(stall_s, **setting)
+def test_control_zenohs_default_close_and_lease_do_lose_frames() -> None:
+    received = _stream_through_a_stall(STALL_S, **ZENOH_DEFAULTS)
     assert len(received) < N_FRAMES  # the link was closed under the blocked puts
     assert received[:STALL_AFTER] == list(range(STALL_AFTER))
