@@ -118,6 +118,15 @@ def held_out_seeds(n: int, start: int = 0) -> list[int]:
     return seeds
 
 
+def _held_out(scene_seeds: Iterable[int]) -> list[int]:
+    """The seeds as a list; a ValueError names the first that is not a held-out one."""
+    seeds = list(scene_seeds)
+    for s in seeds:
+        if not is_test_seed(s):
+            raise ValueError(f"scene seed {s} is a training seed, not a held-out one")
+    return seeds
+
+
 def evaluate_policies(
     env: SurveyEnv,
     policies: Mapping[str, SurveyPolicy],
@@ -131,10 +140,9 @@ def evaluate_policies(
     ValueError
         When a scene seed is not a held-out one.
     """
+    seeds = _held_out(scene_seeds)
     records = []
-    for k, scene_seed in enumerate(scene_seeds):
-        if not is_test_seed(scene_seed):
-            raise ValueError(f"scene seed {scene_seed} is a training seed, not a held-out one")
+    for k, scene_seed in enumerate(seeds):
         for name, policy in policies.items():
             records.append(run_episode(env, policy, name, scene_seed, seed=k))
             if progress:
@@ -227,12 +235,9 @@ def evaluate_in_processes(
     ValueError
         When a scene seed is not a held-out one, or ``workers < 1``.
     """
-    seeds = list(scene_seeds)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    for s in seeds:
-        if not is_test_seed(s):
-            raise ValueError(f"scene seed {s} is a training seed, not a held-out one")
+    seeds = _held_out(scene_seeds)
     if workers == 1:
         env, policies = setup()
         return evaluate_policies(env, policies, seeds, progress)
