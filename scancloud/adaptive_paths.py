@@ -1,13 +1,15 @@
 """Paths of the frontier survey over given scenes: the trajectories an adaptive cart drives.
 
 The classifier learns from lawnmower clouds; the adaptive cart's clouds differ. The frontier
-survey (:mod:`scancloud.frontier`) covers a few cells around the echoes in lines along x, but
-it moves along y between lines and rows and records A-scans there too, so its clouds hold
-lines across the survey lines that no lawnmower cloud holds, and the classifier misreads some
-of them (a sphere crossed by a transit line looks like the arm of a pipe). :func:`frontier_path`
-drives the survey through :class:`scancloud.env.SurveyEnv` over a scene for a number of steps
-and returns where it recorded, so that :mod:`scancloud.shape_data` can survey the scene along
-that path as it surveys the lawnmower's (``DataConfig.frontier_share``).
+survey (:mod:`scancloud.frontier`) covers a few cells around the echoes in lines along x, the
+lines of a cell's row in the order its score picks them, and stops wherever the survey
+settles. :func:`frontier_path` drives the survey through :class:`scancloud.env.SurveyEnv` over
+a scene for a number of steps and returns where it recorded, so that
+:mod:`scancloud.shape_data` can survey the scene along that path as it surveys the
+lawnmower's (``DataConfig.frontier_share``). The environment's recording rule holds
+(:func:`scancloud.env.on_survey_line`): its moves along y between lines and rows record
+nothing. (Before that rule they recorded, and lines across the survey lines, which no
+lawnmower cloud holds, misled the classifier: ``docs/adaptive.md``.)
 """
 
 from __future__ import annotations

@@ -8,10 +8,14 @@ from a seeded distribution) surveyed by one cart. Each step the policy chooses t
 * speed ``v``, linear from ``a_1`` onto :attr:`EnvConfig.speed_m_per_s`,
 * stacks ``beta``, linear from ``a_2`` onto ``1 .. max_stacks`` (rounded).
 
-The cart moves ``X_t = X_{t-1} + v dT exp(j xi)`` (clipped into the area) and records
-A-scans every :attr:`EnvConfig.trace_spacing_m` along the move, simulated by
+The cart moves ``X_t = X_{t-1} + v dT exp(j xi)`` (clipped into the area). On a survey line
+(a move along x, within :attr:`EnvConfig.line_tolerance_deg`; :func:`on_survey_line`) it
+records A-scans every :attr:`EnvConfig.trace_spacing_m` along the move, simulated by
 :func:`scancloud.forward.simulate_ascans` and picked by :func:`scancloud.amplitude.analyse`
-exactly as the ingest picks a real cart's frames. Every ``I`` steps
+exactly as the ingest picks a real cart's frames; a move across the lines is transit, and
+the radar records nothing on it (as a field crew records profiles along the survey lines, and
+as every cloud the classifier learnt from was recorded: lines along x, turns unrecorded),
+unless :attr:`EnvConfig.record_transit`. Every ``I`` steps
 (:attr:`~scancloud.rewards.RewardWeights.interval`) the RoI/classification
 (:func:`scancloud.analysis.analyse_cloud` with the shipped classifier) runs on the cloud so far;
 the reward is Algorithm 1's (:func:`scancloud.rewards.combine_rewards`). The battery pays for
@@ -125,6 +129,13 @@ class EnvConfig:
         Which scene seeds are drawn (see :data:`TEST_SEED_STRIDE`).
     amplitude : AmplitudeConfig
         The ingest's picking parameters.
+    line_tolerance_deg : float
+        A move whose heading lies within this of the x axis (either way) is on a survey line
+        and records; any other is transit (:func:`on_survey_line`). In ``[0, 90)``.
+    record_transit : bool
+        Record on every move, transit included (the environment before 2026-12-20, kept for
+        the reproduction's figures and for comparison): a cloud then holds lines across the
+        survey lines, which the classifier misreads (``docs/adaptive.md``).
     """
 
     max_steps: int = 200
@@ -143,6 +154,8 @@ class EnvConfig:
     scenes: SceneDistribution = field(default_factory=SceneDistribution)
     split: str = "train"
     amplitude: AmplitudeConfig = field(default_factory=AmplitudeConfig)
+    line_tolerance_deg: float = 10.0
+    record_transit: bool = False
 
     def __post_init__(self) -> None:
         if self.split not in ("train", "test"):
@@ -152,6 +165,10 @@ class EnvConfig:
             raise ValueError(f"speed_m_per_s must satisfy 0 < low <= high, got {lo, hi}")
         if self.max_steps < 1 or self.max_stacks < 1 or self.trace_spacing_m <= 0:
             raise ValueError("max_steps, max_stacks and trace_spacing_m must be positive")
+        if not 0.0 <= self.line_tolerance_deg < 90.0:
+            raise ValueError(
+                f"line_tolerance_deg must be in [0, 90), got {self.line_tolerance_deg}"
+            )
 
 
 def is_test_seed(scene_seed: int) -> bool:
@@ -230,6 +247,32 @@ def ascan_positions(
     n = max(1, round(math.dist(start, end) / spacing_m))
     f = np.arange(1, n + 1) / n
     return start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1])
+
+
+def on_survey_line(heading_rad: float, cfg: EnvConfig) -> bool:
+    """Whether the radar records on a move of this heading (the environment's and the live
+    cart's rule): along x within ``cfg.line_tolerance_deg``, or any move with
+    ``cfg.record_transit``.
+
+    Examples
+    --------
+    >>> cfg = EnvConfig()
+    >>> [on_survey_line(h, cfg) for h in (0.0, math.pi, 0.1, 0.5 * math.pi, -0.75 * math.pi)]
+    [True, True, True, False, False]
+    """
+    if cfg.record_transit:
+        return True
+    return abs(math.cos(heading_rad)) >= math.cos(math.radians(cfg.line_tolerance_deg))
+
+
+def recording_rule(cfg: EnvConfig) -> str:
+    """The recording rule of ``cfg`` in words, for reports."""
+    if cfg.record_transit:
+        return "the radar records on every move, transit included"
+    return (
+        f"the radar records on the survey lines (moves within {cfg.line_tolerance_deg:g} degrees "
+        "of the x axis) only, and nothing in transit across them"
+    )
 
 
 def classification_settled(
@@ -474,9 +517,17 @@ class SurveyEnv(gym.Env):
         return self._observation(), self._info()
 
     def _record(self, start: tuple[float, float], end: tuple[float, float], stacks: int) -> float:
-        """A-scans along the move, picked into the cloud; returns the strongest pick (r_amp)."""
+        """A-scans along the move, picked into the cloud; returns the strongest pick (r_amp).
+
+        A transit move (:func:`on_survey_line`) records nothing and costs its distance alone.
+        """
         assert self.scene is not None
         length = math.dist(start, end)
+        if not on_survey_line(self.heading, self.cfg):
+            self.latest = np.zeros((0, 2))
+            self.battery -= self.cfg.battery.cost(length, 0, stacks)
+            self.distance_m += length
+            return 0.0
         xs, ys = ascan_positions(start, end, self.cfg.trace_spacing_m)
         traces = simulate_ascans(
             self.scene, xs, ys, self.np_random, stacks, heading_rad=self.heading

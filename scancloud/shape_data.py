@@ -72,8 +72,8 @@ class DataConfig:
         Side of a block's cell, m (the observation's map cell).
     frontier_share : float
         Share of samples surveyed along the path the frontier survey drives over the scene
-        (:func:`scancloud.adaptive_paths.frontier_path`: the adaptive cart's clouds, transit
-        lines across the survey lines included); counted as partial coverage. 0 draws nothing.
+        (:func:`scancloud.adaptive_paths.frontier_path`: the adaptive cart's clouds, on the
+        survey lines it recorded); counted as partial coverage. 0 draws nothing.
     frontier_steps : tuple of 2 ints
         Range of the frontier survey's steps (drawn uniformly).
     line_spacing_m, trace_spacing_m : float

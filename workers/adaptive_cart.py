@@ -6,8 +6,9 @@ from what it knows itself (position, heading, battery, its A-scan positions) and
 service holds (the survey's ScanCloud points, read incrementally as Arrow, and the RoI
 worker's latest analysis), asks the policy server (``POST /v1/policy/act``) for the action,
 moves as :mod:`scancloud.env` moves (:func:`~scancloud.env.decode_action`,
-:func:`~scancloud.env.move`, :func:`~scancloud.env.ascan_positions`), simulates the A-scans of
-the move and publishes them as one frame, then waits until the service stored them, so the
+:func:`~scancloud.env.move`, :func:`~scancloud.env.ascan_positions`), and on a survey line
+(:func:`~scancloud.env.on_survey_line`; a transit move records nothing) simulates the A-scans
+of the move and publishes them as one frame, then waits until the service stored them, so the
 next observation sees their points. It stops when the battery is empty, after ``max_steps``,
 or when the classification settled (:func:`scancloud.env.classification_settled` over the RoI
 worker's analyses, the environment's rule).
@@ -34,6 +35,7 @@ from scancloud.env import (
     classification_settled,
     decode_action,
     move,
+    on_survey_line,
     scene_for_seed,
     start_pose,
 )
@@ -193,27 +195,12 @@ def run(
                 heading, speed, stacks = decode_action(action, cfg)
                 end = move(area, (x, y), heading, speed * cfg.step_s)
                 xs, ys = ascan_positions((x, y), end, cfg.trace_spacing_m)
+                if not on_survey_line(heading, cfg):
+                    xs, ys = xs[:0], ys[:0]  # transit: the radar records nothing
                 n = xs.size
-                samples = simulate_ascans(scene, xs, ys, rng, stacks, heading_rad=heading)
-                ant = scene.antenna
-                pub.publish(
-                    AscanFrame(
-                        survey=settings.survey,
-                        cart=settings.cart,
-                        dt_ns=ant.dt_ns,
-                        time_zero_sample=float(ant.time_zero_sample),
-                        antenna_freq_hz=ant.freq_hz,
-                        antenna_offset_m=ant.offset_m,
-                        seq=np.arange(seq, seq + n, dtype=np.int64),
-                        t_s=np.full(n, time.time()),
-                        x_m=xs,
-                        y_m=ys,
-                        heading_rad=np.full(n, heading, np.float32),
-                        stacks=np.full(n, stacks, np.uint16),
-                        samples=samples,
-                    )
-                )
-                _wait_stored(api, events, settings, seq, seq + n - 1, pub.traces_sent)
+                if n:
+                    pub.publish(_frame(settings, scene, seq, xs, ys, heading, stacks, rng))
+                    _wait_stored(api, events, settings, seq, seq + n - 1, pub.traces_sent)
                 distance = math.dist((x, y), end)
                 report.distance_m += distance
                 report.battery -= cfg.battery.cost(distance, n, stacks)
@@ -244,6 +231,36 @@ def run(
         report.stop_reason,
     )
     return report
+
+
+def _frame(
+    settings: AdaptiveCartSettings,
+    scene: Scene,
+    seq: int,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    heading: float,
+    stacks: int,
+    rng: np.random.Generator,
+) -> AscanFrame:
+    """The frame of one move's A-scans, numbered from ``seq``."""
+    n = xs.size
+    ant = scene.antenna
+    return AscanFrame(
+        survey=settings.survey,
+        cart=settings.cart,
+        dt_ns=ant.dt_ns,
+        time_zero_sample=float(ant.time_zero_sample),
+        antenna_freq_hz=ant.freq_hz,
+        antenna_offset_m=ant.offset_m,
+        seq=np.arange(seq, seq + n, dtype=np.int64),
+        t_s=np.full(n, time.time()),
+        x_m=xs,
+        y_m=ys,
+        heading_rad=np.full(n, heading, np.float32),
+        stacks=np.full(n, stacks, np.uint16),
+        samples=simulate_ascans(scene, xs, ys, rng, stacks, heading_rad=heading),
+    )
 
 
 def _wait_stored(

@@ -80,7 +80,9 @@ def reproduce(
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     media = paper.MEDIA
-    env_config = EnvConfig(max_steps=protocol.max_steps)
+    # the paper's cart records on every move (its heading is any angle); the reproduction's
+    # figures were made so
+    env_config = EnvConfig(max_steps=protocol.max_steps, record_transit=True)
     timings: dict[str, float] = {}
 
     t = time.perf_counter()

@@ -17,8 +17,10 @@ from clients.local_service import LocalPolicyServer
 from clients.policy import PolicyClient
 from clients.rest import ScanCloudClient
 from scancloud.ddpg import DDPGAgent, DDPGConfig
-from scancloud.env import EnvConfig, decode_action
+from scancloud.env import EnvConfig, decode_action, on_survey_line
+from scancloud.frontier import FrontierConfig
 from scancloud.observation import observation_bounds
+from scancloud.survey_training import FRONTIER_BASE
 from tests.conftest import REPO
 
 pytestmark = pytest.mark.e2e
@@ -28,10 +30,19 @@ STEPS = 20
 
 
 def _actor(path) -> None:
+    """An untrained residual actor on the frontier survey, as the shipped one is: its headings
+    are the survey's, along x on the lines (recording) and along y between them (transit)."""
     low, high = observation_bounds(EnvConfig().observation)
     obs = spaces.Box(low, high, dtype=np.float32)
     act = spaces.Box(-1.0, 1.0, (3,), np.float32)
-    DDPGAgent(DDPGConfig(hidden=(64, 64), device="cpu"), obs, act, seed=3).save(path)
+    cfg = DDPGConfig(
+        hidden=(64, 64),
+        device="cpu",
+        base_policy=FRONTIER_BASE,
+        base_args=FrontierConfig().to_dict(),
+        residual_scale=(0.0, 0.5, 0.5),
+    )
+    DDPGAgent(cfg, obs, act, seed=3).save(path)
 
 
 def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_path) -> None:
@@ -92,7 +103,7 @@ def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_p
         assert out.returncode == 0, out.stdout + out.stderr + svc.log_tail()
         report = json.loads(report_path.read_text())
         moves = report["moves"]
-        assert 1 <= len(moves) <= STEPS
+        assert 1 <= len(moves) <= STEPS and report["ascans"] > 0
         # every move was the policy server's: its model, and the stored A-scans follow it
         assert {m["model_version"] for m in moves} == {version}
         cfg = EnvConfig()
@@ -101,6 +112,10 @@ def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_p
             assert stats.traces == report["ascans"] == sum(m["ascans"] for m in moves)
             for m in moves:
                 heading, _, stacks = decode_action(m["action"], cfg)
+                # the environment's recording rule: nothing recorded in transit
+                assert (m["ascans"] > 0) == on_survey_line(heading, cfg)
+                if not m["ascans"]:
+                    continue
                 last = api.ascan(SURVEY, "cart-1", m["first_seq"] + m["ascans"] - 1)
                 assert (last.x_m, last.y_m) == pytest.approx(tuple(m["end_m"]), abs=1e-6)
                 assert last.stacks == stacks == m["stacks"]

@@ -24,10 +24,9 @@ def test_a_frontier_path_lies_in_the_area_along_its_headings() -> None:
     h = path.heading_rad[1:][same_move]
     np.testing.assert_allclose(np.diff(path.x_m)[same_move], 0.05 * np.cos(h), atol=1e-6)
     np.testing.assert_allclose(np.diff(path.y_m)[same_move], 0.05 * np.sin(h), atol=1e-6)
-    # survey lines along x and the transits between them along y
-    along_x = np.isclose(np.abs(np.cos(path.heading_rad)), 1.0)
-    along_y = np.isclose(np.abs(np.sin(path.heading_rad)), 1.0)
-    assert along_x.any() and along_y.any()
+    # survey lines along x, several of them; the transits between them along y record nothing
+    assert np.isclose(np.abs(np.cos(path.heading_rad)), 1.0).all()
+    assert np.unique(np.round(path.y_m, 6)).size > 1
 
 
 def test_frontier_paths_are_seeded_and_refuse_no_steps() -> None:

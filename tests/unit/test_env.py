@@ -113,14 +113,40 @@ def test_step_records_ascans_along_the_move(env: SurveyEnv) -> None:
     env.reset(seed=2)
     start = env.xy
     cfg = env.cfg
-    # full speed for one second: 0.5 m at 0.05 m spacing is 10 A-scans, if inside the area
-    heading = math.atan2(2.0 - start[1], 2.0 - start[0])  # towards the centre
+    # full speed for one second along x towards the middle: a survey line, 0.5 m at 0.05 m
+    # spacing is 10 A-scans
+    heading = 0.0 if start[0] < 2.0 else math.pi
     _, _, _, _, info = env.step(encode_action(heading, 0.5, 3, cfg))
     assert info["ascans"] == 10
     assert info["distance_m"] == pytest.approx(0.5)
     assert math.dist(start, env.xy) == pytest.approx(0.5)
+    np.testing.assert_allclose(env.trace_positions()[-1], env.xy)
     cost = cfg.battery.per_m * 0.5 + cfg.battery.per_shot * 10 * 3
     assert info["battery"] == pytest.approx(1.0 - cost)
+
+
+@pytest.mark.parametrize("record_transit", [False, True])
+def test_transit_across_the_lines_records_nothing_unless_asked(record_transit: bool) -> None:
+    env = SurveyEnv(EnvConfig(record_transit=record_transit))
+    env.reset(seed=3, options={"scene_seed": 12})
+    env.xy = (2.0, 2.0)
+    # along y, then 30 degrees off x (beyond the 10 degree tolerance), then 5 degrees off x
+    moves = [(0.5 * math.pi, 0.5), (math.radians(30), 0.4), (math.pi + math.radians(5), 0.3)]
+    battery, ascans = 1.0, 0
+    for heading, speed in moves:
+        _, _, _, _, info = env.step(encode_action(heading, speed, 2, env.cfg))
+        recorded = record_transit or heading == moves[-1][0]
+        n = round(speed / env.cfg.trace_spacing_m) if recorded else 0
+        assert info["ascans"] - ascans == n
+        ascans = info["ascans"]
+        battery -= env.cfg.battery.cost(speed, n, 2)  # the distance is paid either way
+        assert info["battery"] == pytest.approx(battery)
+        if not recorded:
+            assert info["r_amp"] == 0.0 and env.latest.shape == (0, 2)
+    assert info["distance_m"] == pytest.approx(1.2)
+    assert len(env.cloud()[0]) <= ascans
+    with pytest.raises(ValueError, match="line_tolerance_deg"):
+        EnvConfig(line_tolerance_deg=90.0)
 
 
 def test_rewards_follow_algorithm_1() -> None:

@@ -78,8 +78,11 @@ def test_policies_run_on_held_out_scenes_only() -> None:
         ("lawnmower", 5),
         ("random_walk", 5),
     ]
+    per_step = round(max(env.cfg.speed_m_per_s) * env.cfg.step_s / env.cfg.trace_spacing_m)
     for r in recs:
-        assert 0 < r.steps <= 12 and r.ascans >= r.steps
+        # at most a full-speed move's A-scans a step; none on a transit move
+        assert 0 < r.steps <= 12 and 0 <= r.ascans <= per_step * r.steps
+        assert r.ascans > 0 or r.policy == "random_walk"
         if not math.isnan(r.ascans_to_correct):
             assert r.ascans_to_correct <= r.ascans
     with pytest.raises(ValueError, match="training seed"):
