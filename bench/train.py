@@ -6,8 +6,9 @@ stepping in a child process, chunks of 50 steps, while the parent learns; one up
 replay, demonstration and relabelled minibatches every second step), in environment steps
 per second of learning (evaluations, demonstrations and pre-training excluded). Baselines
 measured in the same run: the same configuration stepping serially in one process, the
-environment alone under random actions (the ceiling of the parallel loop) and the updates
-alone on random transitions. Target: at least 300 steps/s on 2 cores.
+environment alone driven by the frontier survey (the residual actor's base; the ceiling of
+the parallel loop) and the updates alone on random transitions. Target: at least 300 steps/s
+on 2 cores.
 """
 
 from __future__ import annotations
@@ -21,8 +22,17 @@ import torch
 from rich.console import Console
 
 from bench._procs import figures_table, load_avg, machine_info, print_machine
-from scancloud.ddpg import DDPGAgent, DDPGConfig, History, ReplayBuffer, train
+from scancloud.ddpg import (
+    DDPGAgent,
+    DDPGConfig,
+    History,
+    ReplayBuffer,
+    Transitions,
+    draw_update,
+    train,
+)
 from scancloud.env import EnvConfig, SurveyEnv
+from scancloud.survey_policies import FrontierPolicy
 from scancloud.survey_training import POLICY_CONFIG, frontier_demonstrator
 
 TARGET_STEPS_PER_S = 300.0
@@ -31,42 +41,49 @@ DEMO_STEPS, PRETRAIN = 500, 100
 
 
 def env_only(env: SurveyEnv, steps: int, seed: int) -> float:
-    """Steps/s of the environment under uniformly random actions."""
-    rng = np.random.default_rng(seed)
-    env.reset(seed=seed)
+    """Steps/s of the environment driven by the frontier survey (the residual actor's base:
+    training's actions but for the learnt corrections; random actions would be transit
+    mostly, which records nothing)."""
+    policy = FrontierPolicy()
+    obs, _ = env.reset(seed=seed)
+    policy.reset(env)
     t = time.perf_counter()
     for _ in range(steps):
-        _, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+        obs, _, term, trunc, _ = env.step(policy.act(env, obs))
         if term or trunc:
-            env.reset()
+            obs, _ = env.reset()
+            policy.reset(env)
     return steps / (time.perf_counter() - t)
 
 
 def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> float:
     """Updates/s of DDPG alone, on a buffer of random transitions (with demonstration and
-    label minibatches from it when ``cfg`` learns from demonstrations), a residual actor's
-    base computed once per chunk's updates as :func:`scancloud.ddpg.train` does."""
+    label minibatches from it when ``cfg`` learns from demonstrations), drawn as
+    :func:`scancloud.ddpg.train` draws them (a residual actor's base actions stored with the
+    transitions, computed once each)."""
     agent = DDPGAgent(cfg, env.observation_space, env.action_space, seed=seed)
     obs_dim = env.observation_space.shape[0]
-    buf = ReplayBuffer(cfg.buffer_size, obs_dim, 3)
     rng = np.random.default_rng(seed)
-    for _ in range(2_000):
-        o = rng.uniform(0, 1, obs_dim).astype(np.float32)
-        buf.add(o, rng.uniform(-1, 1, 3).astype(np.float32), float(rng.normal()), o, False)
+    n = 2_000
+    obs = rng.uniform(0, 1, (n, obs_dim)).astype(np.float32)
+    rows = Transitions(
+        obs,
+        rng.uniform(-1, 1, (n, 3)).astype(np.float32),
+        rng.normal(size=n).astype(np.float32),
+        obs,
+        np.zeros(n, np.float32),
+    )
+    bases = agent.stored_bases(rows)
+    buf = ReplayBuffer(cfg.buffer_size, obs_dim, 3, with_base=bases is not None)
+    buf.extend(rows, bases)
+    demos = buf if cfg.demo_steps > 0 else None
+    labels = buf if demos is not None and cfg.relabel else None
     t = time.perf_counter()
-    demos = cfg.demo_steps > 0
-    per_chunk = max(1, cfg.collect_chunk // cfg.train_freq)  # as training batches them
-    for start in range(0, updates, per_chunk):
-        draws = [
-            (
-                buf.sample(cfg.batch_size, rng),
-                buf.sample(cfg.batch_size, rng) if demos else None,
-                buf.sample(cfg.batch_size, rng) if demos and cfg.relabel else None,
-            )
-            for _ in range(min(per_chunk, updates - start))
-        ]
-        for (batch, demo, labels), base in zip(draws, agent.base_actions(draws), strict=True):
-            agent.update(batch, demo, labels=labels, base_actions=base)
+    for _ in range(updates):
+        batch, demo, label, base = draw_update(
+            cfg.batch_size, rng, buf, demos, labels, agent.device
+        )
+        agent.update(batch, demo, labels=label, base_actions=base)
     return updates / (time.perf_counter() - t)
 
 
@@ -114,7 +131,7 @@ def main(console: Console, quick: bool = False) -> None:
             f"{serial.steps_per_s:.0f} steps/s",
             f"{serial.updates_per_s:.0f}",
         ],
-        ["environment alone (random actions)", f"{alone:.0f} steps/s", "-"],
+        ["environment alone (frontier survey's actions)", f"{alone:.0f} steps/s", "-"],
         ["DDPG updates alone", "-", f"{upd:.0f}"],
     ]
     console.print(

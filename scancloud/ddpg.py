@@ -115,6 +115,11 @@ class DDPGConfig:
     relabel: bool = False
     """Also ask the demonstrator what it would do in each observation the learner visits,
     and clone those labels (DAgger [4]_) instead of the demonstrations' own actions."""
+    relabel_with_base: bool = False
+    """With ``relabel`` and a residual base that is the demonstrator's own rule (the frontier
+    survey for both, of one configuration): take each label from the base actions stored with
+    the transition instead of asking the demonstrator in the child process. The labels are
+    the same (the base acts on each row alone), computed once for a whole chunk."""
     base_policy: str = ""
     """Residual learning [5]_: ``"module:factory"`` of a torch module without trainable
     parameters, ``factory(**base_args)``, whose action the actor's output is added to (clipped
@@ -131,6 +136,8 @@ class DDPGConfig:
         object.__setattr__(self, "hidden", tuple(self.hidden))
         if not isinstance(self.residual_scale, int | float):
             object.__setattr__(self, "residual_scale", tuple(map(float, self.residual_scale)))
+        if self.relabel_with_base and not (self.relabel and self.base_policy):
+            raise ValueError("relabel_with_base needs relabel and a base_policy")
 
 
 class Transitions(NamedTuple):
@@ -162,9 +169,16 @@ class ReplayBuffer:
         Transitions held; once full, each :meth:`add` overwrites the oldest.
     obs_dim, action_dim : int
         Sizes of a flattened observation and action.
+    with_base : bool
+        Also hold a residual actor's base actions of each transition's observation and next
+        observation (``base``, ``next_base``), given to :meth:`extend` when the rows are
+        stored: the base depends on the observation alone, so it is computed once per stored
+        transition instead of once per sampled row (:func:`train`).
     """
 
-    def __init__(self, capacity: int, obs_dim: int, action_dim: int) -> None:
+    def __init__(
+        self, capacity: int, obs_dim: int, action_dim: int, with_base: bool = False
+    ) -> None:
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         self.capacity = capacity
@@ -173,6 +187,9 @@ class ReplayBuffer:
         self.rewards = np.zeros(capacity, np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), np.float32)
         self.terminated = np.zeros(capacity, np.float32)
+        shape = (capacity if with_base else 0, action_dim)
+        self.base, self.next_base = np.zeros(shape, np.float32), np.zeros(shape, np.float32)
+        self.with_base = with_base
         self.pos = 0
         self.size = 0
 
@@ -188,6 +205,8 @@ class ReplayBuffer:
         terminated: bool,
     ) -> None:
         """Store one transition (arrays are flattened), overwriting the oldest when full."""
+        if self.with_base:
+            raise ValueError("a buffer with base actions takes rows through extend(rows, bases)")
         i = self.pos
         self.obs[i] = np.ravel(obs)
         self.actions[i] = np.ravel(action)
@@ -197,13 +216,21 @@ class ReplayBuffer:
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
-    def extend(self, rows: Transitions) -> None:
-        """Store many transitions (as :meth:`add` would, one after another), vectorised."""
+    def extend(self, rows: Transitions, bases: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Store many transitions (as :meth:`add` would, one after another), vectorised;
+        ``bases``: the base actions of their ``obs`` and ``next_obs`` (with ``with_base``)."""
+        if (bases is not None) != self.with_base:
+            raise ValueError(f"this buffer {'needs' if self.with_base else 'holds no'} bases")
         n = len(rows.rewards)
         if n > self.capacity:
             rows = Transitions(*(x[n - self.capacity :] for x in rows))
+            bases = (
+                None if bases is None else (bases[0][-self.capacity :], bases[1][-self.capacity :])
+            )
             n = self.capacity
         idx = (self.pos + np.arange(n)) % self.capacity
+        if bases is not None:
+            self.base[idx], self.next_base[idx] = bases
         self.obs[idx] = rows.obs.reshape(n, -1)
         self.actions[idx] = rows.actions.reshape(n, -1)
         self.rewards[idx] = rows.rewards
@@ -227,9 +254,16 @@ class ReplayBuffer:
         Transitions
             Copies (fancy indexing), safe to keep after later :meth:`add` calls.
         """
+        return self.take(self.indices(batch_size, rng))
+
+    def indices(self, batch_size: int, rng: np.random.Generator) -> np.ndarray:
+        """The rows :meth:`sample` draws (the same draws of ``rng``)."""
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
-        idx = rng.integers(0, self.size, size=batch_size)
+        return rng.integers(0, self.size, size=batch_size)
+
+    def take(self, idx: np.ndarray) -> Transitions:
+        """The transitions of rows ``idx`` (copies)."""
         return Transitions(
             self.obs[idx],
             self.actions[idx],
@@ -410,6 +444,7 @@ class _Learner:
     critic_target: Critic
     actor_opt: torch.optim.Adam
     critic_opt: torch.optim.Adam
+    actor_params: list[nn.Parameter]
 
 
 class DDPGAgent:
@@ -462,6 +497,7 @@ class DDPGAgent:
                     _frozen_copy(critic),
                     _adam(self.actor.parameters(), cfg.actor_lr),
                     _adam(critic.parameters(), cfg.critic_lr),
+                    [p for p in self.actor.parameters() if p.requires_grad],
                 )
 
     @property
@@ -608,8 +644,11 @@ class DDPGAgent:
             rl_loss = actor_loss / q_scale + self.cfg.bc_weight * bc_loss
             actor_loss = bc_loss if imitate else rl_loss
             extra = {"bc_loss": float(bc_loss.detach()), "bc_share": float(keep.mean())}
-        ln.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
+        # the actor's gradient alone: backward() would also fill the critic's weight
+        # gradients, which its next step discards (one matrix product per critic layer)
+        params = ln.actor_params
+        for p, g in zip(params, torch.autograd.grad(actor_loss, params), strict=True):
+            p.grad = g
         ln.actor_opt.step()
 
         soft_update(ln.critic_target, ln.critic, self.cfg.tau)
@@ -636,15 +675,28 @@ class DDPGAgent:
             parts += [batch.obs] + ([] if demos is None else [demos.obs])
             parts += [batch.next_obs] + ([] if demos is None else [demos.next_obs])
             parts += [] if labels is None else [labels.obs]
-        rows = torch.as_tensor(np.concatenate(parts), device=self.device)
-        with torch.no_grad():
-            out = iter(torch.split(self.actor.base(rows), [len(p) for p in parts]))
+        out = iter(torch.split(self._base(np.concatenate(parts)), [len(p) for p in parts]))
         result: list[BaseActions | None] = []
         for _, demos, labels in draws:
             obs = next(out) if demos is None else torch.cat([next(out), next(out)])
             nxt = next(out) if demos is None else torch.cat([next(out), next(out)])
             result.append((obs, nxt, None if labels is None else next(out)))
         return result
+
+    def _base(self, obs: np.ndarray) -> torch.Tensor:
+        """A residual actor's base actions of rows ``obs`` (one call of the base)."""
+        assert self.actor.base is not None
+        with torch.no_grad():
+            return self.actor.base(torch.as_tensor(obs, device=self.device))
+
+    def stored_bases(self, rows: Transitions) -> tuple[np.ndarray, np.ndarray] | None:
+        """The base actions of ``rows.obs`` and ``rows.next_obs`` (one call of the base), as a
+        buffer ``with_base`` stores them; None for a plain actor."""
+        if self.actor.base is None:
+            return None
+        n = len(rows.obs)
+        both = self._base(np.concatenate([rows.obs, rows.next_obs])).cpu().numpy()
+        return both[:n], both[n:]
 
     def state_dict(self) -> dict[str, Any]:
         """The checkpoint dict: format, version, config, space bounds, weights, optimisers.
@@ -903,7 +955,10 @@ def train(
     if own_eval:
         assert env.spec is not None
         eval_env = gym.make(env.spec)
-    buffer = ReplayBuffer(cfg.buffer_size, int(np.prod(obs_space.shape)), agent.action_low.size)
+    with_base = agent.actor.base is not None
+    buffer = ReplayBuffer(
+        cfg.buffer_size, int(np.prod(obs_space.shape)), agent.action_low.size, with_base
+    )
     history = History(agent=agent, eval_seed=eval_seed)
     window: list[dict[str, float]] = []
 
@@ -949,14 +1004,9 @@ def train(
 
     def learn(batches: int, demos: ReplayBuffer | None, labels: ReplayBuffer | None) -> None:
         t = time.perf_counter()
-        draws = []
-        for _ in range(batches):  # the minibatches first (the buffers do not change meanwhile)
-            demo_batch = None if demos is None else demos.sample(cfg.batch_size, rng)
-            label_batch = None if labels is None else labels.sample(cfg.batch_size, rng)
-            draws.append((buffer.sample(cfg.batch_size, rng), demo_batch, label_batch))
-        bases = agent.base_actions(draws)  # then a residual actor's base, once for all
-        for (batch, demo_batch, label_batch), base in zip(draws, bases, strict=True):
-            window.append(agent.update(batch, demo_batch, labels=label_batch, base_actions=base))
+        for _ in range(batches):
+            draw = draw_update(cfg.batch_size, rng, buffer, demos, labels, agent.device)
+            window.append(agent.update(*draw[:2], labels=draw[2], base_actions=draw[3]))
         history.updates += batches
         history.update_s += time.perf_counter() - t
 
@@ -965,11 +1015,16 @@ def train(
         if demonstrator is not None and cfg.demo_steps > 0:
             t_demo = time.perf_counter()
             source.start(cfg.demo_steps, "demo")
-            demos = _demonstrations(source.result(), history)
+            demos = _demonstrations(source.result(), history, agent)
             _pretrain(agent, demos, cfg, rng, history)
             if cfg.relabel:  # the demonstrations are labelled already
-                labels = ReplayBuffer(cfg.buffer_size, demos.obs.shape[1], demos.actions.shape[1])
-                labels.extend(demos.stored())
+                labels = ReplayBuffer(
+                    cfg.buffer_size, demos.obs.shape[1], demos.actions.shape[1], with_base
+                )
+                n = len(demos)
+                labels.extend(
+                    demos.stored(), (demos.base[:n], demos.next_base[:n]) if with_base else None
+                )
             history.demo_s = time.perf_counter() - t_demo
 
         def order(done: int, reset: bool = False) -> None:
@@ -986,7 +1041,7 @@ def train(
                 agent.actor.state_dict() if actor and parallel else None,
                 cfg.noise_sigma,
                 reset=reset,
-                label=actor and labels is not None,
+                label=actor and labels is not None and not cfg.relabel_with_base,
             )
 
         order(0, reset=demos is not None)
@@ -996,9 +1051,13 @@ def train(
             n = len(chunk.rewards)
             if parallel and step + n < cfg.total_steps:
                 order(step + n)  # the child steps on with these weights while we learn
-            buffer.extend(Transitions(*chunk[:5]))
-            if labels is not None and chunk.labels is not None:
-                labels.extend(Transitions(chunk.obs, chunk.labels, *chunk[2:5]))
+            rows = Transitions(*chunk[:5])
+            bases = agent.stored_bases(rows)  # once per stored transition
+            buffer.extend(rows, bases)
+            if labels is not None and step >= cfg.learning_starts:  # the actor's chunks
+                said = bases[0] if cfg.relabel_with_base and bases is not None else chunk.labels
+                if said is not None:
+                    labels.extend(Transitions(chunk.obs, said, *chunk[2:5]), bases)
             for i, ret in chunk.episode_ends:
                 history.episode_steps.append(step + i + 1)
                 history.episode_returns.append(ret)
@@ -1024,10 +1083,56 @@ def train(
     return history
 
 
-def _demonstrations(chunk: Chunk, history: History) -> ReplayBuffer:
-    """The demonstrator's chunk as a buffer of its own; its episodes' returns in ``history``."""
-    demos = ReplayBuffer(len(chunk.rewards), chunk.obs.shape[1], chunk.actions.shape[1])
-    demos.extend(Transitions(*chunk[:5]))
+def draw_update(
+    batch_size: int,
+    rng: np.random.Generator,
+    buffer: ReplayBuffer,
+    demos: ReplayBuffer | None,
+    labels: ReplayBuffer | None,
+    device: torch.device,
+) -> tuple[Transitions, Transitions | None, Transitions | None, BaseActions | None]:
+    """One update's minibatches (demonstrations, then labels, then replay, as ``rng`` draws
+    them) and, from buffers ``with_base``, their stored base actions (None without)."""
+    i_demo = None if demos is None else demos.indices(batch_size, rng)
+    i_label = None if labels is None else labels.indices(batch_size, rng)
+    i_batch = buffer.indices(batch_size, rng)
+    demo = None if demos is None or i_demo is None else demos.take(i_demo)
+    label = None if labels is None or i_label is None else labels.take(i_label)
+    base = None
+    if buffer.with_base:
+        rows = [(buffer, i_batch)] + ([] if demos is None or i_demo is None else [(demos, i_demo)])
+        label_rows = None if labels is None or i_label is None else (labels, i_label)
+        base = _stored(rows, label_rows, device)
+    return buffer.take(i_batch), demo, label, base
+
+
+def _stored(
+    rows: list[tuple[ReplayBuffer, np.ndarray]],
+    label_rows: tuple[ReplayBuffer, np.ndarray] | None,
+    device: torch.device,
+) -> BaseActions:
+    """The stored base actions of an update's rows: of ``obs`` and ``next_obs`` over ``rows``
+    (batch, then demonstrations) and of the relabelled ``obs`` of ``label_rows``."""
+
+    def cat(name: str) -> torch.Tensor:
+        parts = [getattr(b, name)[i] for b, i in rows]
+        return torch.as_tensor(np.concatenate(parts), device=device)
+
+    labels = None
+    if label_rows is not None:
+        labels = torch.as_tensor(label_rows[0].base[label_rows[1]], device=device)
+    return cat("base"), cat("next_base"), labels
+
+
+def _demonstrations(chunk: Chunk, history: History, agent: DDPGAgent) -> ReplayBuffer:
+    """The demonstrator's chunk as a buffer of its own (with the agent's base actions when
+    it has a base); its episodes' returns in ``history``."""
+    rows = Transitions(*chunk[:5])
+    bases = agent.stored_bases(rows)
+    demos = ReplayBuffer(
+        len(chunk.rewards), chunk.obs.shape[1], chunk.actions.shape[1], bases is not None
+    )
+    demos.extend(rows, bases)
     history.demo_returns.extend(ret for _, ret in chunk.episode_ends)
     if not chunk.episode_ends or chunk.episode_ends[-1][0] != len(chunk.rewards) - 1:
         history.demo_returns.append(chunk.open_return)  # the episode the chunk cut off
@@ -1045,8 +1150,10 @@ def _pretrain(
     pretrain_window: list[float] = []
     t = time.perf_counter()
     for k in range(cfg.pretrain_updates):
-        batches = demos.sample(cfg.batch_size, rng), demos.sample(cfg.batch_size, rng)
-        pretrain_window.append(agent.update(*batches, imitate=True)["bc_loss"])
+        i, j = demos.indices(cfg.batch_size, rng), demos.indices(cfg.batch_size, rng)
+        base = _stored([(demos, i), (demos, j)], None, agent.device) if demos.with_base else None
+        loss = agent.update(demos.take(i), demos.take(j), imitate=True, base_actions=base)
+        pretrain_window.append(loss["bc_loss"])
         if (k + 1) % max(1, cfg.pretrain_updates // 10) == 0:
             history.pretrain_bc_losses.append(float(np.mean(pretrain_window)))
             pretrain_window.clear()

@@ -30,6 +30,7 @@ POLICY_CONFIG = DDPGConfig(
     pretrain_updates=20_000,
     bc_weight=2.0,
     relabel=True,
+    relabel_with_base=True,
     collect_chunk=50,
     base_policy=FRONTIER_BASE,
     residual_scale=(0.0, 0.5, 0.5),
@@ -39,14 +40,20 @@ frontier survey (:data:`FRONTIER_BASE`) that leaves the heading to it and correc
 stacks by up to half their range; learning from demonstrations of
 :class:`~scancloud.survey_policies.FrontierPolicy` (20,000 steps, 20,000 pre-training updates,
 then a Q-filtered behaviour-cloning term of weight 2, against Fujimoto and Gu's normalised Q
-term) in place of random warm-up steps; actor learning rate 1e-4; exploration noise 0.1 of
-the half-range; evaluations (8 episodes) every 2,500 steps on training scenes (held-out scenes
-are for ``scancloud evaluate`` alone). Chosen on 100 training scenes among the runs listed in
-``docs/adaptive.md``. Without demonstrations (``demo_steps=0``) a plain actor learnt from
-random exploration alone never beat a random walk."""
+term, on the learner's states relabelled by the demonstrator, whose labels are the base's
+actions stored with the transitions) in place of random warm-up steps; actor learning rate 1e-4;
+exploration noise 0.1 of the half-range; evaluations (8 episodes) every 2,500 steps on training
+scenes (held-out scenes are for ``scancloud evaluate`` alone). Chosen on 100 training scenes
+among the runs listed in ``docs/adaptive.md``. Without demonstrations (``demo_steps=0``) a plain
+actor learnt from random exploration alone never beat a random walk."""
 
 
-PAPER_ACTOR: dict[str, object] = {"base_policy": "", "bc_weight": 0.4, "actor_lr": 1e-3}
+PAPER_ACTOR: dict[str, object] = {
+    "base_policy": "",
+    "relabel_with_base": False,
+    "bc_weight": 0.4,
+    "actor_lr": 1e-3,
+}
 """Overrides of :data:`POLICY_CONFIG` that give the paper's actor, a plain MLP (no residual
 base), with the behaviour cloning it was trained with before the residual actor; the
 reproduction (:mod:`scancloud.reproduction`) trains this one."""

@@ -411,3 +411,51 @@ def test_a_base_policy_must_name_a_scancloud_factory(spec: str, message: str) ->
     env = TargetActionEnv()
     with pytest.raises(ValueError, match=message):
         DDPGAgent(replace(SMALL, base_policy=spec), env.observation_space, env.action_space)
+
+
+def test_a_buffer_with_base_actions_keeps_them_beside_their_rows() -> None:
+    rng = np.random.default_rng(0)
+    rows = Transitions(
+        rng.normal(size=(7, 3)).astype(np.float32),
+        rng.normal(size=(7, 2)).astype(np.float32),
+        rng.normal(size=7).astype(np.float32),
+        rng.normal(size=(7, 3)).astype(np.float32),
+        np.zeros(7, np.float32),
+    )
+    base, next_base = rows.obs[:, :2] * 10, rows.next_obs[:, :2] * 10  # one per row, to trace
+    buf = ReplayBuffer(5, 3, 2, with_base=True)
+    buf.extend(Transitions(*(x[:3] for x in rows)), (base[:3], next_base[:3]))
+    buf.extend(Transitions(*(x[3:] for x in rows)), (base[3:], next_base[3:]))
+    # wrapped as the rows did: each slot's base actions are its own row's
+    np.testing.assert_array_equal(buf.base, buf.obs[:, :2] * 10)
+    np.testing.assert_array_equal(buf.next_base, buf.next_obs[:, :2] * 10)
+    # indices() draws what sample() draws
+    idx = buf.indices(9, np.random.default_rng(4))
+    for a, b in zip(buf.take(idx), buf.sample(9, np.random.default_rng(4)), strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="needs bases"):
+        buf.extend(rows)
+    with pytest.raises(ValueError, match="holds no bases"):
+        ReplayBuffer(5, 3, 2).extend(rows, (base, next_base))
+    with pytest.raises(ValueError, match="extend"):
+        buf.add(rows.obs[0], rows.actions[0], 0.0, rows.next_obs[0], False)
+
+
+def test_labels_from_the_stored_base_are_the_demonstrators() -> None:
+    # the demonstrator is the base's own rule (a constant): labelling in the child process by
+    # asking it, or in the learner from the stored base actions, trains the same agent
+    cfg = replace(
+        RESIDUAL, demo_steps=100, pretrain_updates=50, bc_weight=1.0, relabel=True, total_steps=300
+    )
+
+    def run(c: DDPGConfig):
+        h = train_bandit(c, 2, demonstrator=lambda env: lambda obs: np.array([0.4], np.float32))
+        assert h.agent is not None
+        return h, h.agent.actor.state_dict()
+
+    (h1, a1), (h2, a2) = run(cfg), run(replace(cfg, relabel_with_base=True))
+    assert h1 == h2
+    for k in a1:
+        assert torch.equal(a1[k], a2[k]), k
+    with pytest.raises(ValueError, match="relabel_with_base needs"):
+        replace(BANDIT, relabel_with_base=True)
