@@ -54,6 +54,25 @@ def load_avg() -> float | None:
     return round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
 
 
+def cpu_ticks() -> tuple[int, int] | None:
+    """``(steal, total)`` CPU ticks of the machine so far (Linux ``/proc/stat``; else None)."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
+def steal_share(start: tuple[int, int] | None) -> float | None:
+    """Share of the CPU time since ``start`` (:func:`cpu_ticks`) that the hypervisor gave to
+    other machines: on a shared virtual machine it swings every timing figure."""
+    end = cpu_ticks()
+    if start is None or end is None or end[1] <= start[1]:
+        return None
+    return (end[0] - start[0]) / (end[1] - start[1])
+
+
 def print_machine(console: Console, info: Mapping[str, Any], title: str) -> None:
     console.print(
         f"[bold]{title}[/bold]  {info['date']}  |  {info['nproc']} cores ({info['cpu']})  |  "

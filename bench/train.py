@@ -21,7 +21,14 @@ import numpy as np
 import torch
 from rich.console import Console
 
-from bench._procs import figures_table, load_avg, machine_info, print_machine
+from bench._procs import (
+    cpu_ticks,
+    figures_table,
+    load_avg,
+    machine_info,
+    print_machine,
+    steal_share,
+)
 from scancloud.ddpg import (
     DDPGAgent,
     DDPGConfig,
@@ -90,6 +97,7 @@ def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> fl
 def main(console: Console, quick: bool = False) -> None:
     """Print steps/s with learning beside the environment alone and the updates alone."""
     torch.set_num_threads(1)
+    ticks = cpu_ticks()
     info = machine_info()
     print_machine(console, info, "bench train: DDPG on ScanCloud/Survey-v0")
     steps = QUICK_STEPS if quick else FULL_STEPS
@@ -146,4 +154,5 @@ def main(console: Console, quick: bool = False) -> None:
     console.print(
         f"steps/s with learning {learning:.0f} (target >= {TARGET_STEPS_PER_S:.0f} on 2 cores): "
         f"{met}; load avg (1 min) at the end {load_avg()}"
+        + ("" if (steal := steal_share(ticks)) is None else f"; CPU time stolen {steal:.0%}")
     )
