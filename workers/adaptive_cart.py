@@ -45,7 +45,7 @@ from scancloud.observation import build_observation
 from scancloud.scene import Scene, default_scene
 from schemas.api import AnalysisPublic
 from schemas.frames import AscanFrame
-from workers.simulator import SimulatorSettings, survey_body
+from workers.simulator import SimulatorSettings, scene_frame, survey_body
 
 log = logging.getLogger(__name__)
 
@@ -243,24 +243,11 @@ def _frame(
     stacks: int,
     rng: np.random.Generator,
 ) -> AscanFrame:
-    """The frame of one move's A-scans, numbered from ``seq``."""
+    """The frame of one move's A-scans, numbered from ``seq``, simulated now."""
     n = xs.size
-    ant = scene.antenna
-    return AscanFrame(
-        survey=settings.survey,
-        cart=settings.cart,
-        dt_ns=ant.dt_ns,
-        time_zero_sample=float(ant.time_zero_sample),
-        antenna_freq_hz=ant.freq_hz,
-        antenna_offset_m=ant.offset_m,
-        seq=np.arange(seq, seq + n, dtype=np.int64),
-        t_s=np.full(n, time.time()),
-        x_m=xs,
-        y_m=ys,
-        heading_rad=np.full(n, heading, np.float32),
-        stacks=np.full(n, stacks, np.uint16),
-        samples=simulate_ascans(scene, xs, ys, rng, stacks, heading_rad=heading),
-    )
+    samples = simulate_ascans(scene, xs, ys, rng, stacks, heading_rad=heading)
+    t_s, headings, stacks_each = np.full(n, time.time()), np.full(n, heading), np.full(n, stacks)
+    return scene_frame(settings, scene, seq, t_s, xs, ys, headings, stacks_each, samples)
 
 
 def _wait_stored(

@@ -159,7 +159,6 @@ def frames(settings: SimulatorSettings, scene: Scene, path: Trajectory, start_s:
     ``"gprmax"`` (:func:`gprmax_samples`, on the same time axis and amplitude unit).
     """
     rng = np.random.default_rng(settings.seed)
-    ant = scene.antenna
     n = len(path)
     for lo in range(0, n, settings.frame_traces):
         hi = min(lo + settings.frame_traces, n)
@@ -171,22 +170,48 @@ def frames(settings: SimulatorSettings, scene: Scene, path: Trajectory, start_s:
             samples = simulate_ascans(
                 scene, path.x_m[lo:hi], path.y_m[lo:hi], rng, settings.stacks, heading_rad=heading
             )
-        seq = settings.first_seq + np.arange(lo, hi, dtype=np.int64)
-        yield AscanFrame(
-            survey=settings.survey,
-            cart=settings.cart,
-            dt_ns=ant.dt_ns,
-            time_zero_sample=float(ant.time_zero_sample),
-            antenna_freq_hz=ant.freq_hz,
-            antenna_offset_m=ant.offset_m,
-            seq=seq,
-            t_s=start_s + np.arange(lo, hi) / settings.rate_traces_per_s,
-            x_m=path.x_m[lo:hi],
-            y_m=path.y_m[lo:hi],
-            heading_rad=heading.astype(np.float32),
-            stacks=np.full(k, settings.stacks, np.uint16),
-            samples=samples,
+        yield scene_frame(
+            settings,
+            scene,
+            settings.first_seq + lo,
+            start_s + np.arange(lo, hi) / settings.rate_traces_per_s,
+            path.x_m[lo:hi],
+            path.y_m[lo:hi],
+            heading,
+            np.full(k, settings.stacks),
+            samples,
         )
+
+
+def scene_frame(
+    settings: SimulatorSettings,
+    scene: Scene,
+    first_seq: int,
+    t_s: np.ndarray,
+    x_m: np.ndarray,
+    y_m: np.ndarray,
+    heading_rad: np.ndarray,
+    stacks: np.ndarray,
+    samples: np.ndarray,
+) -> AscanFrame:
+    """The frame of A-scans recorded in ``scene`` by the settings' cart (the scene's antenna),
+    numbered from ``first_seq``; one value per A-scan in each array."""
+    ant = scene.antenna
+    return AscanFrame(
+        survey=settings.survey,
+        cart=settings.cart,
+        dt_ns=ant.dt_ns,
+        time_zero_sample=float(ant.time_zero_sample),
+        antenna_freq_hz=ant.freq_hz,
+        antenna_offset_m=ant.offset_m,
+        seq=first_seq + np.arange(len(x_m), dtype=np.int64),
+        t_s=t_s,
+        x_m=x_m,
+        y_m=y_m,
+        heading_rad=np.asarray(heading_rad, np.float32),
+        stacks=np.asarray(stacks, np.uint16),
+        samples=samples,
+    )
 
 
 def wait_until_stored(settings: SimulatorSettings, n_traces: int, timeout_s: float) -> int:

@@ -16,11 +16,10 @@ from gymnasium import spaces
 from clients.local_service import LocalPolicyServer
 from clients.policy import PolicyClient
 from clients.rest import ScanCloudClient
-from scancloud.ddpg import DDPGAgent, DDPGConfig
+from scancloud.ddpg import DDPGAgent
 from scancloud.env import EnvConfig, decode_action, on_survey_line
-from scancloud.frontier import FrontierConfig
 from scancloud.observation import observation_bounds
-from scancloud.survey_training import FRONTIER_BASE
+from tests.actors import residual_config
 from tests.conftest import REPO
 
 pytestmark = pytest.mark.e2e
@@ -35,14 +34,7 @@ def _actor(path) -> None:
     low, high = observation_bounds(EnvConfig().observation)
     obs = spaces.Box(low, high, dtype=np.float32)
     act = spaces.Box(-1.0, 1.0, (3,), np.float32)
-    cfg = DDPGConfig(
-        hidden=(64, 64),
-        device="cpu",
-        base_policy=FRONTIER_BASE,
-        base_args=FrontierConfig().to_dict(),
-        residual_scale=(0.0, 0.5, 0.5),
-    )
-    DDPGAgent(cfg, obs, act, seed=3).save(path)
+    DDPGAgent(residual_config(), obs, act, seed=3).save(path)
 
 
 def test_live_loop_moves_by_the_policy_and_stores_rewards(service_factory, tmp_path) -> None:

@@ -25,6 +25,7 @@ from scancloud.ddpg import DDPGAgent, DDPGConfig
 from scancloud.frontier import FrontierConfig, FrontierSurvey
 from scancloud.observation import ObservationConfig, observation_bounds, observation_layout
 from scancloud.survey_training import FRONTIER_BASE
+from tests.actors import residual_config
 
 OBS_DIM = 160
 MAX_BATCH = 64
@@ -338,13 +339,7 @@ def test_a_residual_actor_is_served_with_its_base(
     served: Served, rng: np.random.Generator, back_to_serving: None
 ) -> None:
     low, high = observation_bounds(ObservationConfig())
-    cfg = DDPGConfig(
-        hidden=(64, 64),
-        device="cpu",
-        base_policy=FRONTIER_BASE,
-        base_args=FrontierConfig().to_dict(),
-        residual_scale=(0.0, 0.5, 0.5),
-    )
+    cfg = residual_config()
     path = served.tmp / "residual.pt"
     DDPGAgent(
         cfg,

@@ -335,15 +335,20 @@ def test_parallel_collection_needs_an_env_factory() -> None:
         train(replace(SMALL, collect_chunk=10), TargetActionEnv(), np.random.default_rng(0))
 
 
-def test_extend_stores_as_repeated_adds_do() -> None:
-    rng = np.random.default_rng(0)
-    rows = Transitions(
-        rng.normal(size=(7, 3)).astype(np.float32),
-        rng.normal(size=(7, 2)).astype(np.float32),
-        rng.normal(size=7).astype(np.float32),
-        rng.normal(size=(7, 3)).astype(np.float32),
-        (rng.random(7) < 0.5).astype(np.float32),
+def _rows(n: int, seed: int = 0) -> Transitions:
+    """``n`` random transitions of 3-float observations and 2-float actions."""
+    rng = np.random.default_rng(seed)
+    return Transitions(
+        rng.normal(size=(n, 3)).astype(np.float32),
+        rng.normal(size=(n, 2)).astype(np.float32),
+        rng.normal(size=n).astype(np.float32),
+        rng.normal(size=(n, 3)).astype(np.float32),
+        (rng.random(n) < 0.5).astype(np.float32),
     )
+
+
+def test_extend_stores_as_repeated_adds_do() -> None:
+    rows = _rows(7)
     one, many = ReplayBuffer(5, 3, 2), ReplayBuffer(5, 3, 2)
     for i in range(7):  # wraps: the last 5 are kept
         one.add(*(x[i] for x in rows[:4]), bool(rows.terminated[i]))
@@ -414,14 +419,7 @@ def test_a_base_policy_must_name_a_scancloud_factory(spec: str, message: str) ->
 
 
 def test_a_buffer_with_base_actions_keeps_them_beside_their_rows() -> None:
-    rng = np.random.default_rng(0)
-    rows = Transitions(
-        rng.normal(size=(7, 3)).astype(np.float32),
-        rng.normal(size=(7, 2)).astype(np.float32),
-        rng.normal(size=7).astype(np.float32),
-        rng.normal(size=(7, 3)).astype(np.float32),
-        np.zeros(7, np.float32),
-    )
+    rows = _rows(7)
     base, next_base = rows.obs[:, :2] * 10, rows.next_obs[:, :2] * 10  # one per row, to trace
     buf = ReplayBuffer(5, 3, 2, with_base=True)
     buf.extend(Transitions(*(x[:3] for x in rows)), (base[:3], next_base[:3]))
