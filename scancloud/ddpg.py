@@ -1005,8 +1005,10 @@ def train(
     def learn(batches: int, demos: ReplayBuffer | None, labels: ReplayBuffer | None) -> None:
         t = time.perf_counter()
         for _ in range(batches):
-            draw = draw_update(cfg.batch_size, rng, buffer, demos, labels, agent.device)
-            window.append(agent.update(*draw[:2], labels=draw[2], base_actions=draw[3]))
+            batch, demo, label, base = draw_update(
+                cfg.batch_size, rng, buffer, demos, labels, agent.device
+            )
+            window.append(agent.update(batch, demo, labels=label, base_actions=base))
         history.updates += batches
         history.update_s += time.perf_counter() - t
 
@@ -1093,17 +1095,14 @@ def draw_update(
 ) -> tuple[Transitions, Transitions | None, Transitions | None, BaseActions | None]:
     """One update's minibatches (demonstrations, then labels, then replay, as ``rng`` draws
     them) and, from buffers ``with_base``, their stored base actions (None without)."""
-    i_demo = None if demos is None else demos.indices(batch_size, rng)
-    i_label = None if labels is None else labels.indices(batch_size, rng)
-    i_batch = buffer.indices(batch_size, rng)
-    demo = None if demos is None or i_demo is None else demos.take(i_demo)
-    label = None if labels is None or i_label is None else labels.take(i_label)
+    demo_rows = None if demos is None else (demos, demos.indices(batch_size, rng))
+    label_rows = None if labels is None else (labels, labels.indices(batch_size, rng))
+    batch_rows = (buffer, buffer.indices(batch_size, rng))
     base = None
     if buffer.with_base:
-        rows = [(buffer, i_batch)] + ([] if demos is None or i_demo is None else [(demos, i_demo)])
-        label_rows = None if labels is None or i_label is None else (labels, i_label)
-        base = _stored(rows, label_rows, device)
-    return buffer.take(i_batch), demo, label, base
+        base = _stored([batch_rows] + ([demo_rows] if demo_rows else []), label_rows, device)
+    demo, label = (None if r is None else r[0].take(r[1]) for r in (demo_rows, label_rows))
+    return buffer.take(batch_rows[1]), demo, label, base
 
 
 def _stored(

@@ -517,31 +517,30 @@ class SurveyEnv(gym.Env):
         return self._observation(), self._info()
 
     def _record(self, start: tuple[float, float], end: tuple[float, float], stacks: int) -> float:
-        """A-scans along the move, picked into the cloud; returns the strongest pick (r_amp).
-
-        A transit move (:func:`on_survey_line`) records nothing and costs its distance alone.
-        """
+        """Drive the move and pick its A-scans into the cloud; returns the strongest pick
+        (r_amp). A transit move (:func:`on_survey_line`) records nothing and costs its
+        distance alone."""
         assert self.scene is not None
         length = math.dist(start, end)
-        if not on_survey_line(self.heading, self.cfg):
-            self.latest = np.zeros((0, 2))
-            self.battery -= self.cfg.battery.cost(length, 0, stacks)
-            self.distance_m += length
-            return 0.0
-        xs, ys = ascan_positions(start, end, self.cfg.trace_spacing_m)
-        traces = simulate_ascans(
-            self.scene, xs, ys, self.np_random, stacks, heading_rad=self.heading
-        )
-        picks = analyse(traces, self.acq, self.cfg.amplitude, self.cart)
-        self.traces.append(np.stack([xs, ys], axis=1))
-        t = picks.trace
-        depth = picks.depth_m.astype(np.float64)
-        amp = picks.amplitude.astype(np.float64)
-        self.points.append(np.stack([xs[t], ys[t], depth, amp, picks.polarity], axis=1))
-        self.latest = np.stack([depth, amp], axis=1)
-        self.battery -= self.cfg.battery.cost(length, xs.size, stacks)
         self.distance_m += length
-        return float(min(amp.max(), 1.0)) if amp.size else 0.0
+        ascans, r_amp = 0, 0.0
+        self.latest = np.zeros((0, 2))
+        if on_survey_line(self.heading, self.cfg):
+            xs, ys = ascan_positions(start, end, self.cfg.trace_spacing_m)
+            traces = simulate_ascans(
+                self.scene, xs, ys, self.np_random, stacks, heading_rad=self.heading
+            )
+            picks = analyse(traces, self.acq, self.cfg.amplitude, self.cart)
+            self.traces.append(np.stack([xs, ys], axis=1))
+            t = picks.trace
+            depth = picks.depth_m.astype(np.float64)
+            amp = picks.amplitude.astype(np.float64)
+            self.points.append(np.stack([xs[t], ys[t], depth, amp, picks.polarity], axis=1))
+            self.latest = np.stack([depth, amp], axis=1)
+            ascans = xs.size
+            r_amp = float(min(amp.max(), 1.0)) if amp.size else 0.0
+        self.battery -= self.cfg.battery.cost(length, ascans, stacks)
+        return r_amp
 
     def _analyse(self) -> tuple[float, float]:
         """The periodic RoI/classification of the cloud so far: ``(r_sc, r_roi)``.
