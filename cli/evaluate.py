@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from scancloud.env import EnvConfig, recording_rule
+from scancloud.env import EnvConfig, early_end_rule, recording_rule
 from scancloud.survey_eval import (
     EpisodeRecord,
     evaluate_in_processes,
@@ -70,7 +70,7 @@ def report_markdown(
         "",
         f"Made by `{command}` in {s / 60:.1f} min. Scenes: held-out seeds (multiples of 5), "
         "never drawn in training; each policy surveys the same scenes with the same noise; "
-        f"{recording_rule(EnvConfig(split='test'))}.",
+        f"{recording_rule(EnvConfig(split='test'))}; {early_end_rule(EnvConfig())}.",
         "",
         "| policy | " + " | ".join(c[1] for c in COLUMNS) + " |",
         "|---" * (len(COLUMNS) + 1) + "|",

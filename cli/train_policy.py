@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from scancloud.ddpg import DDPGConfig, History
-from scancloud.env import EnvConfig, recording_rule
+from scancloud.env import EnvConfig, early_end_rule, recording_rule
 from scancloud.survey_training import POLICY_CONFIG, train_survey_policy
 
 
@@ -65,7 +65,7 @@ def report_markdown(
         f"Environment `ScanCloud/Survey-v0`, training scene seeds only; {history.steps} steps, "
         f"{len(history.episode_returns)} episodes; analysis every "
         f"{env_cfg.weights.interval} steps, at most {env_cfg.max_steps} steps per episode; "
-        f"{recording_rule(env_cfg)}.",
+        f"{recording_rule(env_cfg)}; {early_end_rule(env_cfg)}.",
         "",
         f"DDPG: hidden {list(cfg.hidden)}, actor lr {cfg.actor_lr}, critic lr {cfg.critic_lr}, "
         f"gamma {cfg.gamma}, tau {cfg.tau}, buffer {cfg.buffer_size}, batch {cfg.batch_size}, "

@@ -20,9 +20,9 @@ unless :attr:`EnvConfig.record_transit`. Every ``I`` steps
 (:func:`scancloud.analysis.analyse_cloud` with the shipped classifier) runs on the cloud so far;
 the reward is Algorithm 1's (:func:`scancloud.rewards.combine_rewards`). The battery pays for
 distance and shots. The episode ends (``terminated``) when the battery is empty or the
-classification settled (:func:`classification_settled`: consecutive analyses named the same
-object, each with confidence ``r_sc`` at least :attr:`EnvConfig.confidence_stop`), and is
-truncated after :attr:`EnvConfig.max_steps` steps.
+classification settled (:func:`classification_settled`: consecutive analyses of a growing
+cloud named the same object, each with confidence ``r_sc`` at least
+:attr:`EnvConfig.confidence_stop`), and is truncated after :attr:`EnvConfig.max_steps` steps.
 
 The observation is :func:`scancloud.observation.build_observation`'s, the function the live
 cart uses too. ``info`` carries the ground truth: the scene's label, whether the last analysis
@@ -105,8 +105,11 @@ class EnvConfig:
     weights : RewardWeights
         Algorithm 1's weights and the analysis period ``I`` in steps.
     confidence_stop : float
-        The episode ends once ``confirmations`` consecutive analyses named the same object
-        class, each with ``r_sc`` at least this (:func:`classification_settled`).
+        The episode ends once ``confirmations`` consecutive analyses of a growing cloud named
+        the same object class, each with ``r_sc`` at least this (:func:`classification_settled`).
+        An analysis of a cloud that gained no point since the last one counted is no new
+        evidence and does not count (as the live cart counts only the RoI worker's analyses,
+        which run on new points).
     confirmations : int
         How many: one analysis of a small partial cloud can be confidently wrong.
     finish_bonus : float
@@ -272,6 +275,20 @@ def recording_rule(cfg: EnvConfig) -> str:
     return (
         f"the radar records on the survey lines (moves within {cfg.line_tolerance_deg:g} degrees "
         "of the x axis) only, and nothing in transit across them"
+    )
+
+
+def early_end_rule(cfg: EnvConfig) -> str:
+    """The early end of ``cfg`` in words, for reports.
+
+    Examples
+    --------
+    >>> early_end_rule(EnvConfig()).endswith("named one object class, each with r_sc >= 0.7")
+    True
+    """
+    return (
+        f"an episode ends once {cfg.confirmations} consecutive analyses of a growing cloud "
+        f"named one object class, each with r_sc >= {cfg.confidence_stop:g}"
     )
 
 
@@ -446,9 +463,10 @@ class SurveyEnv(gym.Env):
         self.r_sc = 0.0
         self.r_roi = 0.0
         self.predicted: str | None = None
-        self.analyses: list[tuple[str | None, float]] = []
+        self.analyses: list[tuple[str | None, float]] = []  # those the early end counts
         self.roi_iou = 0.0
-        self.analysed_points = -1  # the cloud's size at the last analysis
+        self.analysed_points = -1  # the cloud's size at the last analysis computed
+        self.counted_points = -1  # the cloud's size at the last analysis in self.analyses
 
     def cloud(self) -> tuple[np.ndarray, ...]:
         """The ScanCloud so far: ``x, y, depth, amplitude, polarity`` (one array each)."""
@@ -546,11 +564,14 @@ class SurveyEnv(gym.Env):
         """The periodic RoI/classification of the cloud so far: ``(r_sc, r_roi)``.
 
         The analysis is a function of the cloud alone, and the cloud only grows: when no point
-        was added since the last analysis, that analysis's result stands and is not recomputed
-        (it still counts as one more analysis for the early end's confirmations).
+        was added since the last analysis, that analysis's result stands and is not recomputed.
+        Only an analysis of a cloud that grew since the last one counted joins
+        :attr:`analyses`, the early end's confirmations: the same cloud analysed again (after
+        a transit, which records nothing) is no new evidence.
         """
+        counted = self.points.size != self.counted_points
+        self.counted_points = self.points.size
         if self.points.size == self.analysed_points:
-            self.analyses.append((self.predicted, self.r_sc))
             return self.r_sc, self.r_roi
         self.analysed_points = self.points.size
         x, y, depth, amp, polarity = self.cloud()
@@ -562,7 +583,8 @@ class SurveyEnv(gym.Env):
         self.r_sc = float(pred.confidence)
         self.r_roi = float(result.roi.r_roi)
         self.predicted = str(pred.label)
-        self.analyses.append((self.predicted, self.r_sc))
+        if counted:
+            self.analyses.append((self.predicted, self.r_sc))
         box = result.roi.box
         self.roi_iou = plan_iou(
             None if box is None else (box[0][0], box[0][1], box[1][0], box[1][1]),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -407,3 +408,35 @@ def test_an_unchanged_cloud_is_not_analysed_again(env: SurveyEnv) -> None:
     full, full_calls = run(memo=False)
     np.testing.assert_equal(fast, full)  # the same episode, step for step (NaN equal to NaN)
     assert 0 < fast_calls < full_calls  # a random walk crosses empty ground: clouds unchanged
+
+
+class _AlwaysPipe:
+    """A classifier that names every cloud a pipe, confidently (analysis itself unchanged)."""
+
+    def __init__(self, inner: object) -> None:
+        self.inner = inner
+
+    def predict(self, signature: np.ndarray, scalars: np.ndarray | None = None) -> object:
+        return dataclasses.replace(
+            self.inner.predict(signature, scalars), label="pipe", confidence=0.99
+        )
+
+
+def test_only_analyses_of_a_grown_cloud_confirm_the_class(env: SurveyEnv) -> None:
+    e = SurveyEnv(
+        EnvConfig(confidence_stop=0.5, confirmations=2, weights=RewardWeights(interval=1)),
+        classifier=_AlwaysPipe(env.classifier),
+        analysis=env.analysis,
+    )
+    e.reset(seed=0, options={"scene_seed": 12})  # a sphere near (1.38, 1.36)
+    e.xy = (0.6, 1.36)
+    ended, sizes = [], []
+    for heading in (0.0, math.pi / 2, -math.pi / 2, 0.0):  # line, transit there and back, line
+        _, _, term, _, info = e.step(encode_action(heading, 0.5, 1, e.cfg))
+        assert info["analysed"] and info["predicted"] == "pipe"
+        ended.append(term)
+        sizes.append(e.points.size)
+    assert sizes[0] > 0 and sizes[1] == sizes[2] == sizes[0] < sizes[3]
+    # the transits' analyses repeat the first line's cloud: no confirmation until it grows
+    assert ended == [False, False, False, True]
+    assert e.analyses == [("pipe", 0.99), ("pipe", 0.99)]
