@@ -65,12 +65,13 @@ def report_markdown(
     command: str, summary: dict[str, dict], by_medium: dict[str, dict], verdict_line: str, s: float
 ) -> str:
     """The Markdown evaluation report."""
+    env_cfg = EnvConfig(split="test")  # what scancloud evaluate runs (held_out_policies)
     lines = [
         "# Adaptive survey: held-out evaluation",
         "",
         f"Made by `{command}` in {s / 60:.1f} min. Scenes: held-out seeds (multiples of 5), "
         "never drawn in training; each policy surveys the same scenes with the same noise; "
-        f"{recording_rule(EnvConfig(split='test'))}; {early_end_rule(EnvConfig())}.",
+        f"{recording_rule(env_cfg)}; {early_end_rule(env_cfg)}.",
         "",
         "| policy | " + " | ".join(c[1] for c in COLUMNS) + " |",
         "|---" * (len(COLUMNS) + 1) + "|",
