@@ -12,7 +12,9 @@ The chain, applied per cart with the traces in sequence order:
 6. optional time gain;
 7. normalisation by the cart's direct-wave reference amplitude (its first trace), so ``h`` and
    ``r_amp`` mean the same in every medium;
-8. picking of up to ``k`` local envelope maxima above ``h`` with parabolic sub-sample refinement;
+8. picking of up to ``k`` local envelope maxima above ``h`` with parabolic sub-sample refinement
+   (``h`` is one shot's threshold: a trace of ``beta`` stacked shots, whose receiver noise is
+   ``sqrt(beta)`` times lower, is picked against ``h * beta ** -e``, ``e = 0.5`` by default);
 9. two-way time from the time-zero sample and depth from the medium velocity with the Tx-Rx
    offset taken into account.
 """
@@ -23,6 +25,7 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 import scipy.fft as sp_fft
 from scipy.ndimage import uniform_filter1d
 
@@ -39,7 +42,15 @@ class AmplitudeConfig:
         Most points kept per trace (the ``k`` strongest local envelope maxima).
     threshold : float
         ``h`` of Algorithm 1, line 13: a peak enters the ScanCloud when its normalised
-        amplitude (envelope over the direct-wave reference) exceeds it.
+        amplitude (envelope over the direct-wave reference) exceeds it. It is the threshold
+        of a trace of one shot; see ``stack_threshold_exponent`` for stacked traces.
+    stack_threshold_exponent : float
+        ``e``: a trace of ``beta`` stacked shots is picked against ``h * beta ** -e``.
+        Averaging ``beta`` shots divides the receiver noise by ``sqrt(beta)``, so ``e = 0.5``
+        (the default) keeps the one-shot threshold's margin over the noise and its
+        false-alarm rate, and a stacked trace shows echoes ``sqrt(beta)`` times weaker;
+        ``e = 0`` is the paper's one fixed ``h``, under which stacking only removes noise
+        peaks and reveals no weaker echo.
     stack : int
         Lateral stack: each trace is replaced by the mean of itself and the ``stack - 1``
         traces before it (1 disables stacking).
@@ -56,6 +67,7 @@ class AmplitudeConfig:
 
     k_peaks: int = 3
     threshold: float = 0.002
+    stack_threshold_exponent: float = 0.5
     stack: int = 1
     background_span: int = 256
     mute_periods: float = 1.5
@@ -71,6 +83,27 @@ class AmplitudeConfig:
             raise ValueError(f"background_span must be >= 1, got {self.background_span}")
         if not self.threshold >= 0:
             raise ValueError(f"threshold must be >= 0, got {self.threshold}")
+        if not self.stack_threshold_exponent >= 0:
+            raise ValueError(
+                f"stack_threshold_exponent must be >= 0, got {self.stack_threshold_exponent}"
+            )
+
+    def trace_thresholds(self, stacks: npt.ArrayLike | None, n: int) -> np.ndarray:
+        """``h * beta ** -e`` for each of ``n`` traces of ``stacks`` shots (one shot if None).
+
+        Raises
+        ------
+        ValueError
+            When ``stacks`` is neither a scalar nor ``n`` values, or holds a value below 1.
+        """
+        beta = np.ones(n) if stacks is None else np.asarray(stacks, np.float64)
+        if beta.ndim == 0:
+            beta = np.full(n, float(beta))
+        if beta.shape != (n,):
+            raise ValueError(f"stacks: expected one value or {n}, got shape {beta.shape}")
+        if n and beta.min() < 1:
+            raise ValueError(f"stacks must be >= 1, got {beta.min():g}")
+        return self.threshold * beta**-self.stack_threshold_exponent
 
 
 @dataclass(frozen=True)
@@ -403,7 +436,9 @@ def direct_wave_reference(background: np.ndarray, acq: Acquisition, mute_periods
     return ref if ref > 1e-12 else 1.0
 
 
-def pick_peaks(amplitude: np.ndarray, k: int, threshold: float) -> tuple[np.ndarray, ...]:
+def pick_peaks(
+    amplitude: np.ndarray, k: int, threshold: float | np.ndarray
+) -> tuple[np.ndarray, ...]:
     """Up to ``k`` strongest local maxima per trace above ``threshold``.
 
     Parameters
@@ -412,8 +447,8 @@ def pick_peaks(amplitude: np.ndarray, k: int, threshold: float) -> tuple[np.ndar
         float (n_traces, n_samples), a non-negative envelope.
     k : int
         Most peaks per trace.
-    threshold : float
-        A peak must exceed it strictly.
+    threshold : float or numpy.ndarray
+        A peak must exceed it strictly: one value, or one per trace (shape (n_traces,)).
 
     Returns
     -------
@@ -427,6 +462,9 @@ def pick_peaks(amplitude: np.ndarray, k: int, threshold: float) -> tuple[np.ndar
         empty = np.empty(0, np.int64)
         return empty, empty.astype(np.uint8), empty.astype(np.float64), empty.astype(np.float32)
     mid = e[:, 1:-1]
+    threshold = np.asarray(threshold, e.dtype)
+    if threshold.ndim:
+        threshold = threshold.reshape(n, 1)
     inner = mid > threshold
     inner &= mid > e[:, :-2]
     inner &= mid >= e[:, 2:]
@@ -520,7 +558,11 @@ def clean_traces(
 
 
 def pick_points(
-    cleaned: np.ndarray, acq: Acquisition, config: AmplitudeConfig, reference: float
+    cleaned: np.ndarray,
+    acq: Acquisition,
+    config: AmplitudeConfig,
+    reference: float,
+    stacks: npt.ArrayLike | None = None,
 ) -> Picks:
     """Steps 4-9 of the chain: envelope, mute, gain, peaks, time and depth (stateless).
 
@@ -536,6 +578,10 @@ def pick_points(
         Operating parameters.
     reference : float
         The cart's direct-wave reference amplitude (``CartState.reference``).
+    stacks : int or array_like of int, optional
+        Shots stacked in each trace (one value or one per row of ``cleaned``); a trace of
+        ``beta`` is picked against ``h * beta ** -e``
+        (:meth:`AmplitudeConfig.trace_thresholds`). None: one shot each.
 
     Returns
     -------
@@ -557,7 +603,11 @@ def pick_points(
         t_ref = max(mute_end, acq.dt_ns)
         power *= (np.maximum(t_ns, t_ref) / t_ref).astype(np.float32) ** (2 * config.gain_power)
     start = max(first - 1, 0)  # the muted samples hold no peak: search from the mute on
-    level = np.float32((config.threshold * reference) ** 2)
+    h = config.trace_thresholds(stacks, cleaned.shape[0])
+    if h.size and np.ptp(h):  # traces of different stacks: one level each
+        level: np.float32 | np.ndarray = ((h * reference) ** 2).astype(np.float32)
+    else:
+        level = np.float32(((float(h[0]) if h.size else config.threshold) * reference) ** 2)
     trace, rank, sample, value = pick_peaks(power[:, start:], config.k_peaks, level)
     amplitude = (np.sqrt(value) / np.float32(reference)).astype(np.float32)
     twt = ((sample + start - acq.time_zero_sample) * acq.dt_ns).astype(np.float32)
@@ -570,11 +620,16 @@ def pick_points(
 
 
 def analyse(
-    traces: np.ndarray, acq: Acquisition, config: AmplitudeConfig, state: CartState
+    traces: np.ndarray,
+    acq: Acquisition,
+    config: AmplitudeConfig,
+    state: CartState,
+    stacks: npt.ArrayLike | None = None,
 ) -> Picks:
     """Run the whole amplitude analysis on consecutive traces of one cart.
 
-    ``pick_points(clean_traces(traces, acq, config, state), acq, config, state.reference)``.
+    ``pick_points(clean_traces(traces, acq, config, state), acq, config, state.reference,
+    stacks)``.
 
     Parameters
     ----------
@@ -587,6 +642,8 @@ def analyse(
         Operating parameters.
     state : CartState
         Carried state of the cart; updated in place.
+    stacks : int or array_like of int, optional
+        Shots stacked in each trace (:func:`pick_points`); None: one shot each.
 
     Returns
     -------
@@ -594,4 +651,4 @@ def analyse(
         The ScanCloud points of the batch.
     """
     cleaned = clean_traces(traces, acq, config, state)
-    return pick_points(cleaned, acq, config, state.reference)
+    return pick_points(cleaned, acq, config, state.reference, stacks)

@@ -142,7 +142,9 @@ def survey_cloud(
     config : AmplitudeConfig, optional
         The ingest's analysis parameters (its defaults when None).
     stacks : int or array_like of int, keyword only
-        Shots per trace (scalar or one per trace).
+        Shots per trace (scalar or one per trace): the receiver noise of a trace of ``beta``
+        is ``1 / sqrt(beta)`` of one shot's, and the ingest picks it against its threshold
+        for ``beta`` (:meth:`scancloud.amplitude.AmplitudeConfig.trace_thresholds`).
     truth : bool, keyword only
         Label every point with :attr:`ScanCloud.is_object`.
     frame_traces : int, keyword only
@@ -171,7 +173,7 @@ def survey_cloud(
         traces = simulate_ascans(
             scene, sub.x_m, sub.y_m, rng, stack[lo:hi], heading_rad=sub.heading_rad
         )
-        picks = analyse(traces, acq, config, state)
+        picks = analyse(traces, acq, config, state, stack[lo:hi])
         trace = picks.trace + lo
         is_obj = np.zeros(len(picks), bool)
         if truth and scene.objects and len(picks):

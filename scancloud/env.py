@@ -548,7 +548,7 @@ class SurveyEnv(gym.Env):
             traces = simulate_ascans(
                 self.scene, xs, ys, self.np_random, stacks, heading_rad=self.heading
             )
-            picks = analyse(traces, self.acq, self.cfg.amplitude, self.cart)
+            picks = analyse(traces, self.acq, self.cfg.amplitude, self.cart, stacks)
             self.traces.append(np.stack([xs, ys], axis=1))
             t = picks.trace
             depth = picks.depth_m.astype(np.float64)

@@ -39,6 +39,7 @@ class Runtime:
             amplitude=AmplitudeConfig(
                 k_peaks=settings.k_peaks,
                 threshold=settings.threshold,
+                stack_threshold_exponent=settings.stack_threshold_exponent,
                 background_span=settings.background_span,
                 stack=settings.stack,
             ),

@@ -45,6 +45,11 @@ class ServiceSettings(BaseSettings):
     ingest_queue_frames: int = Field(default=256, ge=1, description="bounded ingest queue length")
     k_peaks: int = Field(default=3, ge=1, le=32, description="points kept per A-scan at most")
     threshold: float = Field(default=0.002, ge=0, description="h: normalised amplitude threshold")
+    stack_threshold_exponent: float = Field(
+        default=0.5,
+        ge=0,
+        description="e: a trace of beta stacked shots is picked against h beta^-e (0: fixed h)",
+    )
     background_span: int = Field(default=256, ge=1, description="traces of the running background")
     stack: int = Field(default=1, ge=1, description="lateral stack of the analyser, traces")
     query_row_limit: int = Field(

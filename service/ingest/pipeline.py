@@ -361,7 +361,7 @@ class IngestPipeline:
         )
         state_key = (survey, cart, f0.n_samples, f0.dt_ns, f0.time_zero_sample)
         state = self._states.setdefault(state_key, CartState())
-        picks = self._analyse(samples, acq, state)
+        picks = self._analyse(samples, acq, state, cols["stacks"])
         if (survey, cart) not in self._known_carts:
             self._known_carts.add((survey, cart))
             write.new_carts.append((survey, cart, state.reference))
@@ -375,8 +375,11 @@ class IngestPipeline:
         for p, c in zip(items, np.bincount(point_owner, minlength=len(items)), strict=True):
             p.points = int(c)
 
-    def _analyse(self, samples: list[np.ndarray], acq: Acquisition, state: CartState) -> Picks:
-        """The stateful cleaning in order, then the per-trace picking in parallel chunks."""
+    def _analyse(
+        self, samples: list[np.ndarray], acq: Acquisition, state: CartState, stacks: np.ndarray
+    ) -> Picks:
+        """The stateful cleaning in order, then the per-trace picking in parallel chunks (each
+        trace against the threshold of its ``stacks``)."""
         cfg = self.config.amplitude
         n = sum(part.shape[0] for part in samples)
         cleaned = np.empty((n, samples[0].shape[1]), np.float32)
@@ -386,11 +389,11 @@ class IngestPipeline:
             offset += part.shape[0]
         chunks = min(self.config.analysis_threads, max(1, n // MIN_CHUNK_TRACES))
         if chunks == 1:
-            return pick_points(cleaned, acq, cfg, state.reference)
+            return pick_points(cleaned, acq, cfg, state.reference, stacks)
         bounds = np.linspace(0, n, chunks + 1).astype(int)
         ref = state.reference
         futures = [
-            self._pool.submit(pick_points, cleaned[lo:hi], acq, cfg, ref)
+            self._pool.submit(pick_points, cleaned[lo:hi], acq, cfg, ref, stacks[lo:hi])
             for lo, hi in itertools.pairwise(bounds)
         ]
         parts = [f.result() for f in futures]

@@ -48,7 +48,11 @@ def _expected(frame: AscanFrame) -> dict[tuple[int, int], tuple[int, float]]:
     """(seq, rank) -> (polarity, amplitude) that the service's analysis picks from ``frame``."""
     s = ServiceSettings()
     cfg = AmplitudeConfig(
-        k_peaks=s.k_peaks, threshold=s.threshold, background_span=s.background_span, stack=s.stack
+        k_peaks=s.k_peaks,
+        threshold=s.threshold,
+        stack_threshold_exponent=s.stack_threshold_exponent,
+        background_span=s.background_span,
+        stack=s.stack,
     )
     acq = Acquisition(
         frame.dt_ns,
@@ -57,7 +61,7 @@ def _expected(frame: AscanFrame) -> dict[tuple[int, int], tuple[int, float]]:
         frame.antenna_offset_m,
         VELOCITY_M_PER_NS,
     )
-    picks = analyse(frame.samples, acq, cfg, CartState())
+    picks = analyse(frame.samples, acq, cfg, CartState(), frame.stacks)
     return {
         (int(frame.seq[t]), int(r)): (int(p), float(a))
         for t, r, p, a in zip(picks.trace, picks.rank, picks.polarity, picks.amplitude, strict=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -249,6 +250,17 @@ def test_pick_peaks_parabolic_refinement_is_exact_on_a_parabola(apex: float) -> 
     assert value[0] == np.float32(e[0, nearest])  # the value is the sample's, not refined
 
 
+def test_pick_peaks_takes_one_threshold_per_trace() -> None:
+    # trace 0 against 1.5 keeps its peaks of 3 and 2; trace 2 against 0.4 keeps its 0.5
+    trace, _, sample, value = pick_peaks(BUMPS, 3, np.array([1.5, 0.0, 0.4]))
+    np.testing.assert_array_equal(trace, [0, 0, 2])
+    np.testing.assert_array_equal(sample, [4.0, 7.0, 2.0])
+    np.testing.assert_array_equal(value, [3.0, 2.0, 0.5])
+    same = pick_peaks(BUMPS, 3, np.full(3, 1.5))
+    for got, want in zip(same, pick_peaks(BUMPS, 3, 1.5), strict=True):
+        np.testing.assert_array_equal(got, want)
+
+
 def test_pick_peaks_on_a_plateau_picks_its_first_sample() -> None:
     e = np.array([[0.0, 1.0, 2.0, 2.0, 1.0, 0.0]])
     _, _, sample, value = pick_peaks(e, 3, 0.0)
@@ -321,6 +333,7 @@ def test_direct_wave_reference_without_energy_is_one() -> None:
         ({"background_span": 0}, "background_span"),
         ({"threshold": -0.1}, "threshold"),
         ({"threshold": float("nan")}, "threshold"),
+        ({"stack_threshold_exponent": -0.5}, "stack_threshold_exponent"),
     ],
 )
 def test_config_rejects_bad_values(kwargs: dict, word: str) -> None:
@@ -332,6 +345,21 @@ def test_config_defaults_are_valid() -> None:
     cfg = AmplitudeConfig()
     assert cfg.k_peaks >= 1
     assert cfg.stack >= 1
+
+
+def test_trace_thresholds_divide_h_by_the_root_of_the_stacks() -> None:
+    cfg = AmplitudeConfig(threshold=0.002)
+    np.testing.assert_array_equal(cfg.trace_thresholds([1, 4, 16], 3), [0.002, 0.001, 0.0005])
+    np.testing.assert_array_equal(cfg.trace_thresholds(None, 2), [0.002, 0.002])
+    np.testing.assert_array_equal(cfg.trace_thresholds(4, 2), [0.001, 0.001])
+    fixed = AmplitudeConfig(threshold=0.002, stack_threshold_exponent=0.0)
+    np.testing.assert_array_equal(fixed.trace_thresholds([1, 4, 16], 3), [0.002] * 3)
+
+
+@pytest.mark.parametrize(("stacks", "word"), [([1, 2], "expected one value or 3"), (0, ">= 1")])
+def test_trace_thresholds_reject_bad_stacks(stacks: object, word: str) -> None:
+    with pytest.raises(ValueError, match=word):
+        AmplitudeConfig().trace_thresholds(stacks, 3)
 
 
 # -- analyse, end to end ---------------------------------------------------------------------
@@ -380,6 +408,27 @@ def test_analyse_finds_the_reflector_at_its_two_way_time() -> None:
     assert np.all(picks.amplitude > CFG.threshold)
     assert picks.twt_ns.min() > direct_wave_window_ns(ACQ, CFG.mute_periods)[1]
     assert len(picks) == len(picks.rank) == len(picks.depth_m)
+
+
+def test_a_stacked_trace_shows_an_echo_below_the_one_shot_threshold() -> None:
+    # the reflector at 0.5 against h = 0.6: missed by one shot, seen by 4 (h / 2 = 0.3)
+    cfg = AmplitudeConfig(k_peaks=3, threshold=0.6)
+    one = analyse(_traces(), ACQ, cfg, CartState())
+    assert len(one) == 0
+    stacks = np.where(np.arange(N) % 2 == 0, 4, 1)
+    picks = analyse(_traces(), ACQ, cfg, CartState(), stacks)
+    seen = np.unique(picks.trace)
+    assert seen.size > 0
+    assert np.all(stacks[seen] == 4)  # only the stacked traces, and the reflector's
+    assert np.all(HAS_REFLECTOR[seen])
+    np.testing.assert_array_equal(seen, np.flatnonzero(HAS_REFLECTOR & (stacks == 4)))
+    # one shot everywhere, or the paper's fixed h: the picks of no stacks at all
+    for args in (([1] * N,), ()):
+        again = analyse(_traces(), ACQ, CFG, CartState(), *args)
+        base = analyse(_traces(), ACQ, CFG, CartState())
+        np.testing.assert_array_equal(again.twt_ns, base.twt_ns)
+    fixed = replace(cfg, stack_threshold_exponent=0.0)
+    assert len(analyse(_traces(), ACQ, fixed, CartState(), stacks)) == 0
 
 
 def test_analyse_int16_traces_find_the_same_reflector() -> None:
