@@ -543,6 +543,41 @@ def train_classifier(
         raise typer.Exit(2) from None
 
 
+@app.command("check-classifier")
+def check_classifier(
+    per_cell: Annotated[int, typer.Option(min=1, help="scenes per (medium, shape) and seed")] = 100,
+    data_seeds: Annotated[
+        str, typer.Option(help="seeds of the fresh plans, comma separated (not the training's)")
+    ] = "3",
+    workers: Annotated[int, typer.Option(help="processes simulating the clouds")] = 2,
+    checkpoint: Annotated[Path, typer.Option(help="classifier checkpoint to score")] = Path(
+        "scancloud/data/classifier.pt"
+    ),
+    report: Annotated[Path, typer.Option(help="Markdown report to write (and .json)")] = Path(
+        "docs/results/classifier_fresh.md"
+    ),
+) -> None:
+    """Score a classifier on scenes of data seeds it never saw, beside its held-out split."""
+    from cli.check_classifier import CheckError, run_check
+
+    try:
+        seeds = tuple(int(v) for v in _split(data_seeds))
+    except ValueError:
+        raise typer.BadParameter(
+            f"expected integers separated by commas, got {data_seeds!r}", param_hint="--data-seeds"
+        ) from None
+    if not seeds:
+        raise typer.BadParameter("give at least one seed", param_hint="--data-seeds")
+    command = (
+        f"scancloud check-classifier --per-cell {per_cell} --data-seeds {','.join(map(str, seeds))}"
+    )
+    try:
+        run_check(console, checkpoint, report, per_cell, seeds, workers, command)
+    except CheckError as exc:
+        console.print(f"[red]{exc}[/red]", soft_wrap=True)
+        raise typer.Exit(2) from None
+
+
 @app.command()
 def train(
     steps: Annotated[int, typer.Option(help="environment steps")] = 10_000,

@@ -1,0 +1,194 @@
+"""``scancloud check-classifier``: a classifier checkpoint on scenes of data seeds it never saw.
+
+The figures ``train-classifier`` reports come from a held-out split of the plans it trained
+on; this command draws whole new plans (other data seeds, the checkpoint's own data settings
+and analysis), scores the checkpoint on every cloud of them and puts each medium's
+full-coverage accuracy, with its binomial standard error, beside the split's figure. The two
+estimate the same quantity, so their difference says how far the split's figure can be taken.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from cli.train_classifier import _advance, _pct
+from scancloud.analysis import analysis_config
+from scancloud.classifier import load_checkpoint
+from scancloud.classifier_training import Evaluation, evaluate
+from scancloud.shape_data import DataConfig, Dataset, make_dataset
+
+DATA_FIELDS = (
+    "partial_share",
+    "partial_fraction",
+    "block_share",
+    "block_cells",
+    "block_cell_m",
+    "frontier_share",
+    "frontier_steps",
+    "line_spacing_m",
+    "trace_spacing_m",
+    "media",
+    "shapes",
+)
+"""The checkpoint's data settings a fresh plan keeps (its ``extra["data"]``)."""
+
+
+class CheckError(ValueError):
+    """The check cannot run as asked (a data seed the checkpoint trained on, a bad file)."""
+
+
+def standard_error(p: float, n: int) -> float:
+    """Binomial standard error ``sqrt(p (1 - p) / n)`` of a rate ``p`` over ``n`` (NaN if 0)."""
+    return math.sqrt(p * (1.0 - p) / n) if n else math.nan
+
+
+def fresh_configs(extra: dict[str, Any], m: int, per_cell: int, seeds: tuple[int, ...]) -> list:
+    """One :class:`DataConfig` per seed: the checkpoint's data settings and analysis, ``m``.
+
+    Raises
+    ------
+    CheckError
+        When a seed is one the checkpoint's training data were drawn with.
+    """
+    trained = {int(s) for s in extra.get("data_seeds", [])}
+    if not trained and isinstance(extra.get("data"), dict) and "seed" in extra["data"]:
+        trained = {int(extra["data"]["seed"])}
+    if overlap := sorted(trained & set(seeds)):
+        raise CheckError(
+            f"data seed(s) {', '.join(map(str, overlap))} drew the checkpoint's training data "
+            f"(seeds {', '.join(map(str, sorted(trained)))}); choose seeds it never saw"
+        )
+    saved = extra.get("data") if isinstance(extra.get("data"), dict) else {}
+    kept = {k: saved[k] for k in DATA_FIELDS if k in saved}
+    for k in ("partial_fraction", "block_cells", "frontier_steps", "media"):
+        if k in kept:
+            kept[k] = tuple(kept[k])
+    if "shapes" in kept:
+        from scancloud.labels import SHAPES
+
+        names = {str(s): s for s in SHAPES}
+        kept["shapes"] = tuple(names[str(s)] for s in kept["shapes"])
+    analysis = analysis_config(extra, m)
+    return [
+        DataConfig(**kept, per_cell=per_cell, ms=(m,), seed=s, analysis=analysis) for s in seeds
+    ]
+
+
+def medium_figures(ev: Evaluation, split: dict[str, float]) -> list[dict]:
+    """Per medium: full-coverage accuracy, its count and standard error, beside ``split``."""
+    rows = []
+    for name, p in ev.accuracy_full_by_medium.items():
+        n = sum(ev.count_full_by_points.get(name, {}).values())
+        rows.append(
+            {
+                "medium": name,
+                "accuracy": p,
+                "n": n,
+                "standard_error": standard_error(p, n),
+                "split_accuracy": split.get(name, math.nan),
+            }
+        )
+    return rows
+
+
+def report_markdown(
+    command: str, checkpoint: Path, extra: dict[str, Any], rows: list[dict], ev: Evaluation, n: int
+) -> str:
+    """The check's Markdown report."""
+    lines = [
+        "# Classifier on fresh scenes",
+        "",
+        f"Made by `{command}`: the checkpoint `{checkpoint}` (trained by "
+        f"`{extra.get('command', 'unknown')}`) on {n} simulated scenes of data seeds it never "
+        "saw, with its own data settings and analysis; every cloud is scored.",
+        "",
+        "| medium | full-coverage accuracy, fresh scenes | clouds | standard error | "
+        "the training run's held-out split |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['medium']} | {_pct(r['accuracy'])} | {r['n']} | "
+            f"{_pct(r['standard_error'])} | {_pct(r['split_accuracy'])} |"
+        )
+    lines += [
+        "",
+        f"All media: full coverage {_pct(ev.accuracy_full)}, partial coverage "
+        f"{_pct(ev.accuracy_partial)}, material {_pct(ev.material_accuracy)}, median depth error "
+        f"{_pct(ev.depth_rel_err_median)}, median pipe-orientation error "
+        f"{ev.pipe_azimuth_err_median_deg:.1f} deg.",
+        "",
+        "A split's figure and a fresh plan's estimate the same accuracy; they differ by their "
+        "sampling errors (and by how much the design was chosen on the split).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def run_check(
+    console: Console,
+    checkpoint: Path,
+    report: Path,
+    per_cell: int,
+    seeds: tuple[int, ...],
+    workers: int,
+    command: str,
+) -> list[dict]:
+    """Simulate the fresh plans, score the checkpoint, print and write the report (and .json).
+
+    Raises
+    ------
+    CheckError
+        When the checkpoint cannot be read or a seed is one it trained on.
+    """
+    started = time.perf_counter()
+    try:
+        clf, extra = load_checkpoint(checkpoint)
+    except ValueError as exc:
+        raise CheckError(str(exc)) from None
+    m = clf.config.m
+    cfgs = fresh_configs(extra, m, per_cell, seeds)
+    parts = []
+    for cfg in cfgs:
+        total = per_cell * len(cfg.media) * len(cfg.shapes)
+        with Progress(console=console) as bar:
+            task = bar.add_task(f"simulating clouds, seed {cfg.seed}", total=total)
+            parts.append(make_dataset(cfg, workers, functools.partial(_advance, bar, task)))
+    data = Dataset.concat(parts)
+    idx = np.arange(len(data))
+    ev = evaluate(clf, data, idx, m)
+    split = (extra.get("evaluation") or {}).get("accuracy_full_by_medium", {})
+    rows = medium_figures(ev, split)
+    table = Table(title=f"fresh scenes (data seeds {', '.join(map(str, seeds))}), m = {m}")
+    for col in ("medium", "full-coverage acc.", "clouds", "std. error", "training split"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(
+            r["medium"],
+            _pct(r["accuracy"]),
+            str(r["n"]),
+            _pct(r["standard_error"]),
+            _pct(r["split_accuracy"]),
+        )
+    console.print(table)
+    console.print(
+        f"full coverage {_pct(ev.accuracy_full)}, partial {_pct(ev.accuracy_partial)}, material "
+        f"{_pct(ev.material_accuracy)} ({(time.perf_counter() - started) / 60:.1f} min)"
+    )
+    report.parent.mkdir(parents=True, exist_ok=True)
+    report.write_text(report_markdown(command, checkpoint, extra, rows, ev, len(data)))
+    figures = {"command": command, "media": rows, "evaluation": dataclasses.asdict(ev)}
+    report.with_suffix(".json").write_text(json.dumps(figures, indent=1))
+    console.print(f"report -> {report}")
+    return rows

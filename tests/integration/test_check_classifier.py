@@ -1,0 +1,66 @@
+"""``scancloud check-classifier``: the shipped checkpoint on a tiny fresh plan, end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from cli.check_classifier import CheckError, fresh_configs, standard_error
+from cli.main import app
+from scancloud.analysis import analysis_config
+from scancloud.classifier import load_checkpoint
+
+CHECKPOINT = Path("scancloud/data/classifier.pt")
+
+
+def test_a_tiny_check_reports_each_medium_beside_the_training_split(tmp_path: Path) -> None:
+    report = tmp_path / "fresh.md"
+    args = ["check-classifier", "--per-cell", "1", "--data-seeds", "7", "--workers", "1"]
+    result = CliRunner().invoke(app, [*args, "--report", str(report)])
+    assert result.exit_code == 0, result.output
+    figures = json.loads(report.with_suffix(".json").read_text())
+    assert figures["command"] == "scancloud check-classifier --per-cell 1 --data-seeds 7"
+    _, extra = load_checkpoint(CHECKPOINT)
+    split = extra["evaluation"]["accuracy_full_by_medium"]
+    rows = {r["medium"]: r for r in figures["media"]}
+    assert set(rows) == set(split)
+    # 7 shapes per medium, one scene each: at most 7 full-coverage clouds are scored
+    assert 0 < sum(r["n"] for r in rows.values()) <= 4 * 7
+    for name, r in rows.items():
+        assert r["split_accuracy"] == split[name]
+        assert r["n"] <= 7
+        if r["n"]:
+            assert 0.0 <= r["accuracy"] <= 1.0
+            assert r["standard_error"] == pytest.approx(standard_error(r["accuracy"], r["n"]))
+    text = report.read_text()
+    assert "| peplinski_soil |" in text and "held-out split" in text
+    assert extra["command"] in text
+
+
+def test_a_seed_of_the_training_data_is_refused_with_its_reason(tmp_path: Path) -> None:
+    args = ["check-classifier", "--per-cell", "1", "--data-seeds", "3,2"]
+    result = CliRunner().invoke(app, [*args, "--report", str(tmp_path / "r.md")])
+    assert result.exit_code == 2
+    assert "data seed(s) 2 drew the checkpoint's training data (seeds 1, 2)" in result.output
+    assert not (tmp_path / "r.md").exists()
+
+
+def test_fresh_plans_keep_the_checkpoint_data_settings_and_analysis() -> None:
+    clf, extra = load_checkpoint(CHECKPOINT)
+    (cfg,) = fresh_configs(extra, clf.config.m, 5, (9,))
+    assert (cfg.per_cell, cfg.seed, cfg.ms) == (5, 9, (clf.config.m,))
+    assert cfg.partial_share == extra["data"]["partial_share"]
+    assert list(cfg.media) == extra["data"]["media"]
+    assert cfg.analysis == analysis_config(extra, clf.config.m)
+    with pytest.raises(CheckError, match="seed"):
+        fresh_configs({"data": {"seed": 4}}, 8, 1, (4,))
+
+
+def test_standard_error_of_a_rate() -> None:
+    assert standard_error(0.5, 100) == pytest.approx(0.05)
+    assert standard_error(1.0, 10) == 0.0
+    assert math.isnan(standard_error(0.0, 0))
