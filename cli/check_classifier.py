@@ -38,6 +38,7 @@ DATA_FIELDS = (
     "frontier_steps",
     "line_spacing_m",
     "trace_spacing_m",
+    "max_stacks",
     "media",
     "shapes",
 )
@@ -53,8 +54,15 @@ def standard_error(p: float, n: int) -> float:
     return math.sqrt(p * (1.0 - p) / n) if n else math.nan
 
 
-def fresh_configs(extra: dict[str, Any], m: int, per_cell: int, seeds: tuple[int, ...]) -> list:
-    """One :class:`DataConfig` per seed: the checkpoint's data settings and analysis, ``m``.
+def fresh_configs(
+    extra: dict[str, Any],
+    m: int,
+    per_cell: int,
+    seeds: tuple[int, ...],
+    max_stacks: int | None = None,
+) -> list[DataConfig]:
+    """One :class:`DataConfig` per seed: the checkpoint's data settings and analysis, ``m``
+    (and ``max_stacks`` instead of the checkpoint's when given).
 
     Raises
     ------
@@ -79,6 +87,8 @@ def fresh_configs(extra: dict[str, Any], m: int, per_cell: int, seeds: tuple[int
 
         names = {str(s): s for s in SHAPES}
         kept["shapes"] = tuple(names[str(s)] for s in kept["shapes"])
+    if max_stacks is not None:
+        kept["max_stacks"] = max_stacks
     analysis = analysis_config(extra, m)
     return [
         DataConfig(**kept, per_cell=per_cell, ms=(m,), seed=s, analysis=analysis) for s in seeds
@@ -102,8 +112,35 @@ def medium_figures(ev: Evaluation, split: dict[str, float]) -> list[dict]:
     return rows
 
 
+def stack_figures(clf: Any, data: Dataset, m: int) -> list[dict]:
+    """Full-coverage accuracy over all media for each stack count the surveys drew."""
+    if data.stacks is None:
+        return []
+    rows = []
+    for beta in np.unique(data.stacks):
+        idx = np.flatnonzero(data.stacks == beta)
+        ev = evaluate(clf, data, idx, m)
+        n = sum(sum(b.values()) for b in ev.count_full_by_points.values())
+        rows.append(
+            {
+                "stacks": int(beta),
+                "accuracy": ev.accuracy_full,
+                "n": n,
+                "standard_error": standard_error(ev.accuracy_full, n),
+                "by_medium": ev.accuracy_full_by_medium,
+            }
+        )
+    return rows
+
+
 def report_markdown(
-    command: str, checkpoint: Path, extra: dict[str, Any], rows: list[dict], ev: Evaluation, n: int
+    command: str,
+    checkpoint: Path,
+    extra: dict[str, Any],
+    rows: list[dict],
+    ev: Evaluation,
+    n: int,
+    by_stacks: list[dict],
 ) -> str:
     """The check's Markdown report."""
     lines = [
@@ -122,6 +159,22 @@ def report_markdown(
             f"| {r['medium']} | {_pct(r['accuracy'])} | {r['n']} | "
             f"{_pct(r['standard_error'])} | {_pct(r['split_accuracy'])} |"
         )
+    if len(by_stacks) > 1:
+        media = [r["medium"] for r in rows]
+        lines += [
+            "",
+            "By the stack count of the survey (full coverage):",
+            "",
+            "| stacks | all media | clouds | standard error | " + " | ".join(media) + " |",
+            "|---" * (4 + len(media)) + "|",
+        ]
+        for r in by_stacks:
+            lines.append(
+                f"| {r['stacks']} | {_pct(r['accuracy'])} | {r['n']} | "
+                f"{_pct(r['standard_error'])} | "
+                + " | ".join(_pct(r["by_medium"][k]) for k in media)
+                + " |"
+            )
     lines += [
         "",
         f"All media: full coverage {_pct(ev.accuracy_full)}, partial coverage "
@@ -144,6 +197,7 @@ def run_check(
     seeds: tuple[int, ...],
     workers: int,
     command: str,
+    max_stacks: int | None = None,
 ) -> list[dict]:
     """Simulate the fresh plans, score the checkpoint, print and write the report (and .json).
 
@@ -158,7 +212,7 @@ def run_check(
     except ValueError as exc:
         raise CheckError(str(exc)) from None
     m = clf.config.m
-    cfgs = fresh_configs(extra, m, per_cell, seeds)
+    cfgs = fresh_configs(extra, m, per_cell, seeds, max_stacks)
     parts = []
     for cfg in cfgs:
         total = per_cell * len(cfg.media) * len(cfg.shapes)
@@ -170,6 +224,7 @@ def run_check(
     ev = evaluate(clf, data, idx, m)
     split = (extra.get("evaluation") or {}).get("accuracy_full_by_medium", {})
     rows = medium_figures(ev, split)
+    by_stacks = stack_figures(clf, data, m)
     table = Table(title=f"fresh scenes (data seeds {', '.join(map(str, seeds))}), m = {m}")
     for col in ("medium", "full-coverage acc.", "clouds", "std. error", "training split"):
         table.add_column(col)
@@ -182,13 +237,23 @@ def run_check(
             _pct(r["split_accuracy"]),
         )
     console.print(table)
+    for r in by_stacks if len(by_stacks) > 1 else []:
+        console.print(
+            f"{r['stacks']} stacks: full coverage {_pct(r['accuracy'])} of {r['n']} "
+            f"(standard error {_pct(r['standard_error'])})"
+        )
     console.print(
         f"full coverage {_pct(ev.accuracy_full)}, partial {_pct(ev.accuracy_partial)}, material "
         f"{_pct(ev.material_accuracy)} ({(time.perf_counter() - started) / 60:.1f} min)"
     )
     report.parent.mkdir(parents=True, exist_ok=True)
-    report.write_text(report_markdown(command, checkpoint, extra, rows, ev, len(data)))
-    figures = {"command": command, "media": rows, "evaluation": dataclasses.asdict(ev)}
+    report.write_text(report_markdown(command, checkpoint, extra, rows, ev, len(data), by_stacks))
+    figures = {
+        "command": command,
+        "media": rows,
+        "stacks": by_stacks,
+        "evaluation": dataclasses.asdict(ev),
+    }
     report.with_suffix(".json").write_text(json.dumps(figures, indent=1))
     console.print(f"report -> {report}")
     return rows

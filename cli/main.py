@@ -490,6 +490,14 @@ def train_classifier(
             "(the adaptive cart's clouds)",
         ),
     ] = 0.0,
+    max_stacks: Annotated[
+        int,
+        typer.Option(
+            min=1,
+            max=65535,
+            help="survey each scene with a stack count drawn from 1 to this (1: one stack)",
+        ),
+    ] = 1,
 ) -> None:
     """Simulate labelled ScanClouds, train the classifier per grid side, report, save."""
     from cli.train_classifier import NotReusableError, parse_medium_weights, run_training
@@ -510,6 +518,7 @@ def train_classifier(
         + (f" --medium-weights {','.join(f'{k}={w:g}' for k, w in weights)}" if weights else "")
         + (f" --block-share {block_share:g}" if block_share else "")
         + (f" --frontier-share {frontier_share:g}" if frontier_share else "")
+        + (f" --max-stacks {max_stacks}" if max_stacks > 1 else "")
     )
     if 0.3 + block_share + frontier_share > 1:
         raise typer.BadParameter(
@@ -537,6 +546,7 @@ def train_classifier(
             weights,
             block_share,
             frontier_share,
+            max_stacks,
         )
     except NotReusableError as exc:
         console.print(f"[red]{exc}[/red]", soft_wrap=True)
@@ -556,6 +566,14 @@ def check_classifier(
     report: Annotated[Path, typer.Option(help="Markdown report to write (and .json)")] = Path(
         "docs/results/classifier_fresh.md"
     ),
+    max_stacks: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            max=65535,
+            help="survey each scene with 1 to this many stacks (default: the checkpoint's data)",
+        ),
+    ] = None,
 ) -> None:
     """Score a classifier on scenes of data seeds it never saw, beside its held-out split."""
     from cli.check_classifier import CheckError, run_check
@@ -569,10 +587,11 @@ def check_classifier(
     if not seeds:
         raise typer.BadParameter("give at least one seed", param_hint="--data-seeds")
     command = (
-        f"scancloud check-classifier --per-cell {per_cell} --data-seeds {','.join(map(str, seeds))}"
+        f"scancloud check-classifier --per-cell {per_cell} --data-seeds "
+        f"{','.join(map(str, seeds))}" + (f" --max-stacks {max_stacks}" if max_stacks else "")
     )
     try:
-        run_check(console, checkpoint, report, per_cell, seeds, workers, command)
+        run_check(console, checkpoint, report, per_cell, seeds, workers, command, max_stacks)
     except CheckError as exc:
         console.print(f"[red]{exc}[/red]", soft_wrap=True)
         raise typer.Exit(2) from None

@@ -94,6 +94,11 @@ def report_markdown(
             if data_cfg.frontier_share
             else ""
         )
+        + (
+            f"; each scene surveyed with 1 to {data_cfg.max_stacks} stacks (drawn uniformly)"
+            if data_cfg.max_stacks > 1
+            else ""
+        )
         + f"; lawnmower {data_cfg.line_spacing_m} m x {data_cfg.trace_spacing_m} "
         f"m; {'seeds ' + ', '.join(map(str, seeds)) if len(seeds) > 1 else f'seed {seeds[0]}'}"
         f". Held-out split {train_cfg.test_share:.0%} stratified by "
@@ -252,6 +257,7 @@ def run_training(
     medium_weights: tuple[tuple[str, float], ...] = (),
     block_share: float = 0.0,
     frontier_share: float = 0.0,
+    max_stacks: int = 1,
 ) -> dict[int, Evaluation]:
     """Make (or load) the data, train one network per m, evaluate, write report and checkpoint.
 
@@ -287,6 +293,7 @@ def run_training(
             seed=s,
             block_share=block_share,
             frontier_share=frontier_share,
+            max_stacks=max_stacks,
         )
         for s in seeds
     ]

@@ -78,6 +78,11 @@ class DataConfig:
         Range of the frontier survey's steps (drawn uniformly).
     line_spacing_m, trace_spacing_m : float
         Lawnmower of the full-coverage survey.
+    max_stacks : int
+        Largest stack count of a survey: each scene is surveyed with a count drawn uniformly
+        from ``1 .. max_stacks`` on all its traces, each picked against the threshold of its
+        stacks (:meth:`scancloud.amplitude.AmplitudeConfig.trace_thresholds`). 1 draws
+        nothing, so the data of a configuration without it stay what they were.
     ms : tuple of int
         Grid sides of the signatures computed.
     media : tuple of str
@@ -98,6 +103,7 @@ class DataConfig:
     frontier_steps: tuple[int, int] = (20, 170)
     line_spacing_m: float = 0.25
     trace_spacing_m: float = 0.05
+    max_stacks: int = 1
     ms: tuple[int, ...] = (3, 4, 5, 8, 11)
     media: tuple[str, ...] = tuple(DEPTH_BY_MEDIUM)
     shapes: tuple[ShapeClass, ...] = SHAPES
@@ -105,6 +111,8 @@ class DataConfig:
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
 
     def __post_init__(self) -> None:
+        if self.max_stacks < 1:
+            raise ValueError(f"max_stacks must be >= 1, got {self.max_stacks}")
         shares = (self.partial_share, self.block_share, self.frontier_share)
         if min(shares) < 0 or sum(shares) > 1:
             raise ValueError(
@@ -134,6 +142,7 @@ class Dataset:
     azimuth_true: np.ndarray  # degrees in [0, 180) for straight pipes, NaN otherwise
     azimuth_est: np.ndarray
     media: tuple[str, ...] = ()
+    stacks: np.ndarray | None = None  # int64 stack count of each survey (None: one, not kept)
 
     def __len__(self) -> int:
         return int(self.shape.shape[0])
@@ -164,10 +173,10 @@ class Dataset:
                     f"{sorted(p.signatures)} to media {first.media} and grid sides "
                     f"{sorted(first.signatures)}"
                 )
-        cols = {
+        cols = {  # an optional column (``stacks``) only when every part has it
             k: np.concatenate([getattr(p, k) for p in parts])
-            for k, v in vars(first).items()
-            if isinstance(v, np.ndarray)
+            for k in vars(first)
+            if all(isinstance(getattr(p, k), np.ndarray) for p in parts)
         }
         sigs = {m: np.concatenate([p.signatures[m] for p in parts]) for m in first.signatures}
         return cls(signatures=sigs, media=first.media, **cols)
@@ -178,7 +187,8 @@ class Dataset:
         z = np.load(path)
         sigs = {int(k.split("_")[1]): z[k] for k in z.files if k.startswith("signature_")}
         names = [f for f in cls.__dataclass_fields__ if f not in ("signatures", "media")]
-        return cls(sigs, *(z[n] for n in names), media=tuple(str(s) for s in z["media"]))
+        cols = {n: z[n] for n in names if n in z.files}  # files before ``stacks`` lack it
+        return cls(signatures=sigs, media=tuple(str(s) for s in z["media"]), **cols)
 
 
 def object_top_m(objects: Iterable[BuriedObject]) -> float:
@@ -274,7 +284,8 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
             partial = True
             lo, hi = cfg.frontier_steps
             path = frontier_path(scene, int(rng.integers(lo, hi + 1)), rng)
-    cloud = survey_cloud(scene, path, rng)
+    stacks = 1 if cfg.max_stacks == 1 else int(rng.integers(1, cfg.max_stacks + 1))
+    cloud = survey_cloud(scene, path, rng, stacks=stacks)
     acfg = cfg.analysis.for_medium(scene.medium)
     an = analyse_cloud(
         cloud.x_m, cloud.y_m, cloud.depth_m, cloud.amplitude, acfg, polarity=cloud.polarity
@@ -305,6 +316,7 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
         "depth_est": math.nan if props is None else props.depth_m,
         "azimuth_true": azimuth,
         "azimuth_est": math.nan if props is None else props.orientation_deg,
+        "stacks": stacks,
     }
 
 
@@ -375,6 +387,7 @@ def make_dataset(
         azimuth_true=col("azimuth_true", np.float64),
         azimuth_est=col("azimuth_est", np.float64),
         media=cfg.media,
+        stacks=col("stacks", np.int64),
     )
 
 

@@ -41,6 +41,20 @@ def test_a_tiny_check_reports_each_medium_beside_the_training_split(tmp_path: Pa
     assert extra["command"] in text
 
 
+def test_a_check_with_stacks_reports_each_stack_count(tmp_path: Path) -> None:
+    report = tmp_path / "stacked.md"
+    args = ["check-classifier", "--per-cell", "1", "--data-seeds", "8", "--workers", "1"]
+    args += ["--max-stacks", "4", "--report", str(report)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    figures = json.loads(report.with_suffix(".json").read_text())
+    assert figures["command"].endswith("--data-seeds 8 --max-stacks 4")
+    stacks = figures["stacks"]
+    assert {r["stacks"] for r in stacks} <= {1, 2, 3, 4} and len(stacks) > 1
+    assert sum(r["n"] for r in stacks) == sum(r["n"] for r in figures["media"])
+    assert "By the stack count of the survey" in report.read_text()
+
+
 def test_a_seed_of_the_training_data_is_refused_with_its_reason(tmp_path: Path) -> None:
     args = ["check-classifier", "--per-cell", "1", "--data-seeds", "3,2"]
     result = CliRunner().invoke(app, [*args, "--report", str(tmp_path / "r.md")])
@@ -56,6 +70,9 @@ def test_fresh_plans_keep_the_checkpoint_data_settings_and_analysis() -> None:
     assert cfg.partial_share == extra["data"]["partial_share"]
     assert list(cfg.media) == extra["data"]["media"]
     assert cfg.analysis == analysis_config(extra, clf.config.m)
+    assert cfg.max_stacks == 1  # the checkpoint's data had one stack
+    (stacked,) = fresh_configs(extra, clf.config.m, 5, (9,), max_stacks=4)
+    assert stacked.max_stacks == 4
     with pytest.raises(CheckError, match="seed"):
         fresh_configs({"data": {"seed": 4}}, 8, 1, (4,))
 

@@ -23,7 +23,7 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     args = ["train-classifier", "--per-cell", "2", "--ms", "3,4", "--m", "3", "--epochs", "2"]
     args += ["--sweep-epochs", "1", "--members", "2", "--data-seeds", "1,2"]
     args += ["--medium-weights", "peplinski_soil=3", "--block-share", "0.2"]
-    args += ["--frontier-share", "0.2"]
+    args += ["--frontier-share", "0.2", "--max-stacks", "3"]
     args += ["--workers", "1", "--checkpoint", str(ckpt), "--report", str(report)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -32,7 +32,11 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert "by the points in the cloud" in text and ">=300 points" in text
     assert "Material confusion" in text and "the other grid sides of the sweep: 1" in text
     assert "--sweep-epochs 1 --members 2 --seed 1 --data-seeds 1,2" in text
-    assert "--medium-weights peplinski_soil=3 --block-share 0.2 --frontier-share 0.2`" in text
+    assert (
+        "--medium-weights peplinski_soil=3 --block-share 0.2 --frontier-share 0.2 --max-stacks 3`"
+        in text
+    )
+    assert "each scene surveyed with 1 to 3 stacks (drawn uniformly)" in text
     assert "20 % along the frontier survey's path over the scene (20-170 steps" in text
     assert "20 % over a block of 1-4 x 1-4 cells of 0.5 m around the object" in text
     assert "Shape loss weighted by medium: peplinski_soil 3 (the others 1)" in text

@@ -111,6 +111,7 @@ COLUMNS = (
     "depth_est",
     "azimuth_true",
     "azimuth_est",
+    "stacks",
 )
 
 
@@ -225,6 +226,36 @@ def test_dataset_concat_refuses_mismatched_parts(tiny: Dataset) -> None:
     other = Dataset(**{**vars(tiny), "media": ("wet_sand",)})
     with pytest.raises(ValueError, match="media"):
         Dataset.concat([tiny, other])
+
+
+def test_one_stack_is_the_default_and_max_stacks_draws_a_count_per_scene(tiny: Dataset) -> None:
+    np.testing.assert_array_equal(tiny.stacks, 1)
+    with pytest.raises(ValueError, match="max_stacks"):
+        DataConfig(max_stacks=0)
+    base = dict(per_cell=6, ms=(3,), media=("peplinski_soil",), shapes=(ShapeClass.SPHERE,))
+    one = make_dataset(DataConfig(**base, partial_share=0.0), workers=1)
+    many = make_dataset(DataConfig(**base, partial_share=0.0, max_stacks=8), workers=1)
+    assert many.stacks.dtype == np.int64
+    assert ((many.stacks >= 1) & (many.stacks <= 8)).all() and len(set(many.stacks)) > 1
+    again = make_dataset(DataConfig(**base, partial_share=0.0, max_stacks=8), workers=1)
+    np.testing.assert_array_equal(again.stacks, many.stacks)
+    np.testing.assert_array_equal(again.n_points, many.n_points)
+    # the same scenes: their clouds differ where more than one stack was drawn
+    stacked = many.stacks > 1
+    assert (many.n_points[stacked] != one.n_points[stacked]).any()
+
+
+def test_a_file_saved_without_stacks_loads_with_none_and_joins_without(
+    tiny: Dataset, tmp_path: Path
+) -> None:
+    old = Dataset(**{**vars(tiny), "stacks": None})
+    path = tmp_path / "old.npz"
+    old.save(str(path))
+    back = Dataset.load(str(path))
+    assert back.stacks is None
+    np.testing.assert_array_equal(back.n_points, tiny.n_points)
+    assert Dataset.concat([tiny, back]).stacks is None
+    assert len(Dataset.concat([tiny, back])) == 2 * len(tiny)
 
 
 def test_block_samples_are_partial_clouds_over_a_few_cells() -> None:
