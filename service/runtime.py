@@ -5,7 +5,6 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from scancloud.amplitude import AmplitudeConfig
 from service.ingest.metrics import IngestMetrics
 from service.ingest.pipeline import IngestConfig, IngestPipeline
 from service.settings import ServiceSettings
@@ -36,13 +35,7 @@ class Runtime:
             max_latency_s=settings.ingest_max_latency_ms / 1000.0,
             queue_frames=settings.ingest_queue_frames,
             analysis_threads=settings.ingest_analysis_threads,
-            amplitude=AmplitudeConfig(
-                k_peaks=settings.k_peaks,
-                threshold=settings.threshold,
-                stack_threshold_exponent=settings.stack_threshold_exponent,
-                background_span=settings.background_span,
-                stack=settings.stack,
-            ),
+            amplitude=settings.amplitude_config(),
         )
         pipeline = IngestPipeline(store, config, metrics)
         metrics.track_queue(pipeline.queue_depth)

@@ -7,6 +7,7 @@ from pathlib import Path
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from scancloud.amplitude import AmplitudeConfig
 from schemas.zenoh_config import ZenohTls
 from service.auth import DEFAULT_TOKEN, Scope, Tokens
 
@@ -96,6 +97,16 @@ class ServiceSettings(BaseSettings):
                 Scope.SQL: self.sql_token.get_secret_value(),
                 Scope.ADMIN: self.admin_token.get_secret_value(),
             },
+        )
+
+    def amplitude_config(self) -> AmplitudeConfig:
+        """The ingest's amplitude analysis (:class:`scancloud.amplitude.AmplitudeConfig`)."""
+        return AmplitudeConfig(
+            k_peaks=self.k_peaks,
+            threshold=self.threshold,
+            stack_threshold_exponent=self.stack_threshold_exponent,
+            background_span=self.background_span,
+            stack=self.stack,
         )
 
     @property

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 
 from clients.local_service import LocalService
+from scancloud.amplitude import Acquisition, CartState, Picks, analyse
 from scancloud.wavelet import ricker
 from schemas.frames import AscanFrame
+from service.settings import ServiceSettings
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -91,6 +93,19 @@ def make_frame(
     )
     fields.update(overrides)
     return AscanFrame(**fields)
+
+
+def service_picks(frame: AscanFrame, velocity_m_per_ns: float) -> Picks:
+    """What the service's ingest picks from ``frame`` sent alone (one batch of a new cart)."""
+    acq = Acquisition(
+        frame.dt_ns,
+        frame.time_zero_sample,
+        frame.antenna_freq_hz,
+        frame.antenna_offset_m,
+        velocity_m_per_ns,
+    )
+    cfg = ServiceSettings().amplitude_config()
+    return analyse(frame.samples, acq, cfg, CartState(), frame.stacks)
 
 
 @pytest.fixture

@@ -21,12 +21,11 @@ import pytest
 from clients.local_service import LocalService, free_port
 from clients.rest import ScanCloudClient
 from migrations import runner
-from scancloud.amplitude import Acquisition, AmplitudeConfig, CartState, analyse
 from scancloud.wavelet import ricker
 from schemas.api import SurveyCreate
 from schemas.frames import AscanFrame, encode_frame
 from service.settings import ServiceSettings
-from tests.conftest import make_frame
+from tests.conftest import make_frame, service_picks
 
 SURVEY = "pol"
 VELOCITY_M_PER_NS = 0.1
@@ -46,22 +45,7 @@ def _frame(cart: str, sign: float) -> AscanFrame:
 
 def _expected(frame: AscanFrame) -> dict[tuple[int, int], tuple[int, float]]:
     """(seq, rank) -> (polarity, amplitude) that the service's analysis picks from ``frame``."""
-    s = ServiceSettings()
-    cfg = AmplitudeConfig(
-        k_peaks=s.k_peaks,
-        threshold=s.threshold,
-        stack_threshold_exponent=s.stack_threshold_exponent,
-        background_span=s.background_span,
-        stack=s.stack,
-    )
-    acq = Acquisition(
-        frame.dt_ns,
-        frame.time_zero_sample,
-        frame.antenna_freq_hz,
-        frame.antenna_offset_m,
-        VELOCITY_M_PER_NS,
-    )
-    picks = analyse(frame.samples, acq, cfg, CartState(), frame.stacks)
+    picks = service_picks(frame, VELOCITY_M_PER_NS)
     return {
         (int(frame.seq[t]), int(r)): (int(p), float(a))
         for t, r, p, a in zip(picks.trace, picks.rank, picks.polarity, picks.amplitude, strict=True)

@@ -13,12 +13,10 @@ import pytest
 
 from clients.local_service import LocalService
 from clients.rest import ScanCloudClient
-from scancloud.amplitude import Acquisition, AmplitudeConfig, CartState, analyse
 from scancloud.wavelet import ricker
 from schemas.api import SurveyCreate
 from schemas.frames import AscanFrame, encode_frame
-from service.settings import ServiceSettings
-from tests.conftest import make_frame
+from tests.conftest import make_frame, service_picks
 
 SURVEY = "stk"
 VELOCITY_M_PER_NS = 0.1
@@ -43,22 +41,7 @@ def _frame(cart: str, stacks: int) -> AscanFrame:
 
 def _expected(frame: AscanFrame) -> set[tuple[int, int]]:
     """(seq, rank) of the points the service's analysis picks from ``frame``."""
-    s = ServiceSettings()
-    cfg = AmplitudeConfig(
-        k_peaks=s.k_peaks,
-        threshold=s.threshold,
-        stack_threshold_exponent=s.stack_threshold_exponent,
-        background_span=s.background_span,
-        stack=s.stack,
-    )
-    acq = Acquisition(
-        frame.dt_ns,
-        frame.time_zero_sample,
-        frame.antenna_freq_hz,
-        frame.antenna_offset_m,
-        VELOCITY_M_PER_NS,
-    )
-    picks = analyse(frame.samples, acq, cfg, CartState(), frame.stacks)
+    picks = service_picks(frame, VELOCITY_M_PER_NS)
     return {(int(frame.seq[t]), int(r)) for t, r in zip(picks.trace, picks.rank, strict=True)}
 
 
