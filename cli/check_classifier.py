@@ -24,8 +24,9 @@ from rich.table import Table
 
 from cli.train_classifier import _advance, _pct
 from scancloud.analysis import analysis_config
-from scancloud.classifier import load_checkpoint
+from scancloud.classifier import Classifier, load_checkpoint
 from scancloud.classifier_training import Evaluation, evaluate
+from scancloud.labels import SHAPES
 from scancloud.shape_data import DataConfig, Dataset, make_dataset
 
 DATA_FIELDS = (
@@ -83,8 +84,6 @@ def fresh_configs(
         if k in kept:
             kept[k] = tuple(kept[k])
     if "shapes" in kept:
-        from scancloud.labels import SHAPES
-
         names = {str(s): s for s in SHAPES}
         kept["shapes"] = tuple(names[str(s)] for s in kept["shapes"])
     if max_stacks is not None:
@@ -112,7 +111,7 @@ def medium_figures(ev: Evaluation, split: dict[str, float]) -> list[dict]:
     return rows
 
 
-def stack_figures(clf: Any, data: Dataset, m: int) -> list[dict]:
+def stack_figures(clf: Classifier, data: Dataset, m: int) -> list[dict]:
     """Full-coverage accuracy over all media for each stack count the surveys drew."""
     if data.stacks is None:
         return []

@@ -50,8 +50,10 @@ def checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def _cart(cart: str) -> tuple[SimulatorSettings, list[AscanFrame]]:
-    settings = SimulatorSettings(survey=SURVEY, cart=cart, line_spacing_m=0.2, frame_traces=200)
+def _cart(cart: str, stacks: int = 4) -> tuple[SimulatorSettings, list[AscanFrame]]:
+    settings = SimulatorSettings(
+        survey=SURVEY, cart=cart, line_spacing_m=0.2, frame_traces=200, stacks=stacks
+    )
     scene = default_scene()
     return settings, list(frames(settings, scene, plan(settings, scene), start_s=1.8e9))
 
@@ -121,7 +123,9 @@ def test_worker_analyses_rewards_and_resumes_after_a_kill(
     data = tmp_path / "data"
     svc = service_factory(data)
     settings, cart1 = _cart("cart-1")
-    _, cart2 = _cart("cart-2")
+    # one shot a trace: its first frames, over clean ground, pick no point (at 4 stacks the
+    # threshold falls to h / 2 and the scene's weak clutter shows)
+    _, cart2 = _cart("cart-2", stacks=1)
     api = ScanCloudClient(svc.url)
     api.create_survey(survey_body(settings, default_scene()))
 
