@@ -464,7 +464,7 @@ def pick_peaks(
     mid = e[:, 1:-1]
     threshold = np.asarray(threshold, e.dtype)
     if threshold.ndim:
-        threshold = threshold.reshape(n, 1)
+        threshold = threshold.reshape(-1, 1)  # one per trace, or one for all
     inner = mid > threshold
     inner &= mid > e[:, :-2]
     inner &= mid >= e[:, 2:]
@@ -604,10 +604,9 @@ def pick_points(
         power *= (np.maximum(t_ns, t_ref) / t_ref).astype(np.float32) ** (2 * config.gain_power)
     start = max(first - 1, 0)  # the muted samples hold no peak: search from the mute on
     h = config.trace_thresholds(stacks, cleaned.shape[0])
-    if h.size and np.ptp(h):  # traces of different stacks: one level each
-        level: np.float32 | np.ndarray = ((h * reference) ** 2).astype(np.float32)
-    else:
-        level = np.float32(((float(h[0]) if h.size else config.threshold) * reference) ** 2)
+    level = ((h * reference) ** 2).astype(np.float32)
+    if h.size and not np.ptp(h):  # one stack count in the batch: one level for all
+        level = level[:1]
     trace, rank, sample, value = pick_peaks(power[:, start:], config.k_peaks, level)
     amplitude = (np.sqrt(value) / np.float32(reference)).astype(np.float32)
     twt = ((sample + start - acq.time_zero_sample) * acq.dt_ns).astype(np.float32)
