@@ -238,25 +238,32 @@ def _lagrange_weights(mu: FloatArray) -> FloatArray:
 
     ``w_j = prod_{m != j} (mu - m) / (j - m)``, from prefix and suffix products of ``mu - m``.
     """
-    diff = [mu - tap for tap in _TAPS]
-    left = [np.ones_like(mu)]
-    right = [np.ones_like(mu)]
-    for j in range(1, _TAPS.size):
-        left.append(left[-1] * diff[j - 1])
-        right.append(right[-1] * diff[-j])
-    weights = [lo * hi for lo, hi in zip(left, reversed(right), strict=True)]
-    return np.stack(weights, axis=1) / _LAGRANGE_DENOMINATORS
+    diff = mu[:, None] - _TAPS
+    ones = np.ones((mu.shape[0], 1))
+    left = np.cumprod(np.concatenate([ones, diff[:, :-1]], axis=1), axis=1)
+    right = np.cumprod(np.concatenate([ones, diff[:, :0:-1]], axis=1), axis=1)[:, ::-1]
+    return left * right / _LAGRANGE_DENOMINATORS
 
 
 def _deposit(
-    arrivals: Arrivals, antenna: Antenna, pad: int, width: int
+    arrivals: list[Arrivals], n_traces: int, antenna: Antenna, pad: int, width: int
 ) -> tuple[npt.NDArray[np.int64], FloatArray]:
-    """Flat buffer indices and weights of the fractional-delay impulses of ``arrivals``."""
-    time_ns, amplitude = arrivals
+    """Flat buffer indices and weights of the fractional-delay impulses of ``arrivals``.
+
+    The impulses come item by item, each item's trace by trace (the order in which
+    :func:`synthesise` sums them), from one pass over all the items' columns.
+    """
+    arrivals = [(t, a) for t, a in arrivals if t.size]
+    if not arrivals:
+        return np.empty(0, np.int64), np.empty(0)
+    time_ns = np.concatenate([t.reshape(n_traces, -1) for t, _ in arrivals], axis=1)
+    amplitude = np.concatenate([a.reshape(n_traces, -1) for _, a in arrivals], axis=1)
+    item = np.repeat(np.arange(len(arrivals)), [t.size // n_traces for t, _ in arrivals])
     pos = time_ns / antenna.dt_ns + (antenna.time_zero_sample + pad)  # buffer sample index
     keep = (np.abs(amplitude) >= MIN_ARRIVAL_AMPLITUDE) & (pos >= -_TAPS[0])
     keep &= pos < width - _TAPS[-1]
-    flat = np.flatnonzero(keep)
+    flat = np.flatnonzero(keep)  # trace by trace
+    flat = flat[np.argsort(item[flat % pos.shape[1]], kind="stable")]  # item by item
     trace = flat // pos.shape[1]
     pos, amplitude = pos.ravel()[flat], amplitude.ravel()[flat]
     base = np.floor(pos)
@@ -291,27 +298,38 @@ def synthesise(
     and the impulse trains are convolved once with the sampled Ricker: exact at sample times
     up to the interpolation error, below 1e-4 of the pulse peak for ``f * dt <= 0.05`` (20
     samples per period, the default antenna). Arrivals weaker than ``MIN_ARRIVAL_AMPLITUDE``
-    or whose pulse misses the window are skipped.
+    or whose pulse misses the window are skipped. The impulses are summed item by item, each
+    item's trace by trace, whatever the number of items.
     """
     half = math.ceil(_KERNEL_HALF_WIDTH / (math.pi * antenna.freq_hz * antenna.dt_ns * 1e-9))
     width = antenna.n_samples + 2 * half
-    parts = [_deposit(a, antenna, half, width) for a in arrivals]
-    index = np.concatenate([np.empty(0, np.int64), *(p[0] for p in parts)])
-    weight = np.concatenate([np.empty(0), *(p[1] for p in parts)])
+    index, weight = _deposit(list(arrivals), n_traces, antenna, half, width)
     impulses = np.bincount(index, weight, minlength=n_traces * width).reshape(n_traces, width)
-    kernel = ricker((np.arange(2 * half + 1) - half) * antenna.dt_ns, antenna.freq_hz)
-    return _convolve_valid(impulses.astype(np.float32), kernel)
+    nf = sp_fft.next_fast_len(width, real=True)
+    spectrum = _ricker_spectrum(antenna.freq_hz, antenna.dt_ns, half, nf)
+    return _convolve_valid(impulses.astype(np.float32), spectrum, nf, 2 * half + 1)
 
 
-def _convolve_valid(rows: npt.NDArray[np.float32], kernel: FloatArray) -> npt.NDArray[np.float32]:
-    """``'valid'`` linear convolution of every row with an odd-length kernel, float32 FFT.
+@functools.lru_cache(maxsize=16)
+def _ricker_spectrum(freq_hz: float, dt_ns: float, half: int, nf: int) -> npt.NDArray[np.complex64]:
+    """The ``nf``-point spectrum of the Ricker sampled at ``dt_ns`` over ``[-half, half]``
+    samples (cached: one antenna serves a whole survey; read-only)."""
+    kernel = ricker((np.arange(2 * half + 1) - half) * dt_ns, freq_hz)
+    spectrum = sp_fft.rfft(kernel, nf).astype(np.complex64)
+    spectrum.flags.writeable = False
+    return spectrum
+
+
+def _convolve_valid(
+    rows: npt.NDArray[np.float32], spectrum: npt.NDArray[np.complex64], nf: int, k: int
+) -> npt.NDArray[np.float32]:
+    """``'valid'`` linear convolution of every row with an odd-length kernel of ``k`` taps,
+    given as its ``nf``-point float32 spectrum, by FFT.
 
     A circular convolution of length ``nf >= rows.shape[1]`` is exact on the valid part
-    ``[len(kernel) - 1, rows.shape[1])``: what wraps around lands before it.
+    ``[k - 1, rows.shape[1])``: what wraps around lands before it.
     """
-    width, k = rows.shape[1], kernel.size
-    nf = sp_fft.next_fast_len(width, real=True)
-    spectrum = sp_fft.rfft(kernel, nf).astype(np.complex64)
+    width = rows.shape[1]
     full = sp_fft.irfft(sp_fft.rfft(rows, nf, axis=1) * spectrum, nf, axis=1)
     return full[:, k - 1 : width]
 

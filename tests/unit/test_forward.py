@@ -61,6 +61,21 @@ def test_synthesise_matches_exact_ricker_pulses() -> None:
     np.testing.assert_allclose(got, exact, atol=1e-4 * np.abs(amplitude).max())
 
 
+def test_synthesise_items_of_any_width_and_empty_ones() -> None:
+    # the arrivals may come as items of different widths, some empty: one pass over all their
+    # columns sums the same pulses as one item holding them all
+    antenna = Antenna()
+    rng = np.random.default_rng(3)
+    time_ns = rng.uniform(0.0, 40.0, size=(5, 6))
+    amplitude = rng.normal(size=(5, 6))
+    empty = (np.empty((5, 0)), np.empty((5, 0)))
+    items = [empty, (time_ns[:, :2], amplitude[:, :2]), empty, (time_ns[:, 2:], amplitude[:, 2:])]
+    whole = synthesise([(time_ns, amplitude)], 5, antenna)
+    np.testing.assert_allclose(synthesise(items, 5, antenna), whole, rtol=0, atol=1e-6)
+    assert not synthesise([empty], 5, antenna).any()
+    assert not synthesise([], 5, antenna).any()
+
+
 def test_sphere_arrivals_exact_geometry_and_amplitude() -> None:
     # sphere of radius 0.5 centred 1 m deep under the origin; antenna midpoint at (1, 0) with
     # Tx and Rx 0.3 m apart along y: the closest surface point is off vertical by 45 degrees
