@@ -530,7 +530,7 @@ class DDPGAgent:
             float32, of the action space's shape, within its bounds.
         """
         x = torch.as_tensor(np.ravel(obs), dtype=torch.float32, device=self.device)
-        with torch.no_grad():
+        with torch.inference_mode():
             a = self.actor(x.unsqueeze(0))[0].cpu().numpy().astype(np.float64)
         if explore:
             if rng is None:

@@ -89,12 +89,15 @@ class FrontierConfig:
         return asdict(self)
 
 
-def _median_of_covered(level: torch.Tensor, covered: torch.Tensor) -> torch.Tensor:
+def _median_of_covered(
+    level: torch.Tensor, covered: torch.Tensor, middle_offsets: torch.Tensor
+) -> torch.Tensor:
     """Per row, numpy's median of ``level`` where ``covered`` (mean of the two middle values
-    of an even count), 0 where nothing is covered."""
+    of an even count), 0 where nothing is covered; ``middle_offsets`` is ``[-1, 0]`` (int64,
+    on the rows' device)."""
     k = covered.sum(dim=1, keepdim=True)
     ordered = torch.sort(torch.where(covered, level, torch.inf), dim=1).values
-    middle = torch.cat([(k - 1).clamp_min(0) // 2, (k // 2).clamp_max(level.shape[1] - 1)], 1)
+    middle = (k + middle_offsets).clamp_min(0) // 2  # (k - 1) // 2 and k // 2; 0, 0 for k = 0
     median = ordered.gather(1, middle).mean(dim=1)
     return torch.where(k[:, 0] > 0, median, 0.0)
 
@@ -125,6 +128,16 @@ class FrontierSurvey(nn.Module):
         cy, cx = torch.meshgrid(centres, centres, indexing="ij")  # [iy, ix], as the map
         self.register_buffer("cx", cx.reshape(-1), persistent=False)
         self.register_buffer("cy", cy.reshape(-1), persistent=False)
+        # cell edges in area-relative metres (float32, as ``index * size / n``), looked up
+        cells = torch.arange(n + 1)
+        self.register_buffer("edge_x", cells * cfg.area_width_m / n, persistent=False)
+        self.register_buffer("edge_y", cells * cfg.area_height_m / n, persistent=False)
+        self.register_buffer(
+            "half_area",
+            torch.tensor([0.5 * cfg.area_width_m, 0.5 * cfg.area_height_m], dtype=torch.float64),
+            persistent=False,
+        )
+        self.register_buffer("middle_offsets", torch.tensor([-1, 0]), persistent=False)
         self.lines = max(1, round(cfg.area_height_m / n / cfg.line_spacing_m))  # per cell
         self.stacks = -1.0 if cfg.max_stacks > 1 else 0.0  # one stack
 
@@ -147,11 +160,10 @@ class FrontierSurvey(nn.Module):
         coverage = o[:, self.coverage]
         level = o[:, self.level]
         near = nn.functional.max_pool2d(level.view(-1, 1, n, n), 3, stride=1, padding=1)
-        floor = _median_of_covered(level, coverage > 0).unsqueeze(1)
+        floor = _median_of_covered(level, coverage > 0, self.middle_offsets).unsqueeze(1)
         interest = ((near.view(-1, n * n) - floor) / (1.0 - floor).clamp_min(1e-6)).clamp(0, 1)
-        d = torch.hypot(
-            self.cx - o[:, self.cart.start, None], self.cy - o[:, self.cart.start + 1, None]
-        )
+        start = self.cart.start
+        d = torch.hypot(self.cx - o[:, start : start + 1], self.cy - o[:, start + 1 : start + 2])
         if c.exponent != 1.0:
             interest = interest**c.exponent
         score = (1.0 - coverage) * (c.base + interest) / (c.distance_offset + d)
@@ -164,14 +176,13 @@ class FrontierSurvey(nn.Module):
         o = obs.to(torch.float64)
         best = self._best_cell(o)
         ix, iy = best % n, best // n
-        w, h = c.area_width_m, c.area_height_m
         start = self.cart.start
-        x = (o[:, start] + 1.0) * (0.5 * w)  # area-relative metres
-        y = (o[:, start + 1] + 1.0) * (0.5 * h)
-        x0, x1 = ix * w / n, (ix + 1) * w / n
+        xy = (o[:, start : start + 2] + 1.0) * self.half_area  # area-relative metres
+        x, y = xy[:, 0], xy[:, 1]
+        x0, x1 = self.edge_x[ix], self.edge_x[ix + 1]
         coverage = o[:, self.coverage].gather(1, best.unsqueeze(1)).squeeze(1)
         k = (coverage * self.lines).floor().clamp_max(self.lines - 1)
-        dy = iy * h / n + (k + 0.5) * c.line_spacing_m - y  # to the cell's current line
+        dy = self.edge_y[iy] + (k + 0.5) * c.line_spacing_m - y  # to the cell's current line
         lo, hi = c.speed_min_m_per_s, c.speed_max_m_per_s
         off_line = dy.abs() > 0.5 * lo * c.step_s
         # along x: east toward a cell to the east, on through the cell, turning at its far edge
@@ -188,7 +199,7 @@ class FrontierSurvey(nn.Module):
 
 def frontier_action(survey: FrontierSurvey, obs: np.ndarray) -> np.ndarray:
     """The survey's action (float32, (3,)) for one observation."""
-    with torch.no_grad():
+    with torch.inference_mode():
         return survey(torch.as_tensor(np.ravel(obs)).unsqueeze(0))[0].numpy()
 
 
