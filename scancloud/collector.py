@@ -222,7 +222,7 @@ class _Stepper:
             assert self.demonstrator is not None
             return np.asarray(self.demonstrator(obs), np.float32)
         x = torch.as_tensor(np.ravel(obs), dtype=torch.float32)
-        with torch.no_grad():
+        with torch.inference_mode():
             a = self.actor(x.unsqueeze(0))[0].numpy().astype(np.float64)
         half = (self.action_high - self.action_low) / 2
         noise = self.noise_rng.normal(0.0, noise_sigma, a.shape) * half
