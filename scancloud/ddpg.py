@@ -615,16 +615,19 @@ class DDPGAgent:
         bc = bool(n_demo and (self.cfg.bc_weight > 0 or imitate))
         relabelled = bc and labels is not None
         if relabelled:
-            # the relabelled observations go through the actor and the critic with the batch's
-            # (one call of each for all rows; the Q-filter's Q of the labels is detached)
+            # the relabelled observations go through the actor with the batch's (one call);
+            # the critic's gradient is needed on the batch's rows alone: the Q-filter's two Q
+            # values of the labels are compared, not learnt from, so they come without one
             assert label_obs is not None
             bc_actions = torch.as_tensor(labels.actions, device=self.device)
             n, k = len(obs), len(label_obs)
             both = torch.cat([obs, label_obs])
             mu_all = self.actor(both, None if base is None else torch.cat([base, base_labels]))
-            q_all = ln.critic(torch.cat([both, label_obs]), torch.cat([mu_all, bc_actions]))
             mu, bc_mu = mu_all[:n], mu_all[n:]
-            q_mu, bc_q_mu, bc_q_label = q_all[:n], q_all[n : n + k], q_all[n + k :].detach()
+            q_mu = ln.critic(obs, mu)
+            with torch.no_grad():
+                q_bc = ln.critic(torch.cat([label_obs, label_obs]), torch.cat([bc_mu, bc_actions]))
+            bc_q_mu, bc_q_label = q_bc[:k], q_bc[k:]
         else:
             mu = self.actor(obs, base)
             q_mu = ln.critic(obs, mu)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 from pathlib import Path
 
@@ -297,6 +298,33 @@ def test_seeded_training_with_demonstrations_reproduces(relabel: bool) -> None:
 
     h1, h2 = run(3), run(3)
     assert h1 == h2 and len(h1.critic_losses) == 1
+
+
+def test_the_relabelled_q_filter_compares_the_stepped_critics_values_of_the_labels() -> None:
+    # with labels, the Q-filter keeps a label where the critic (after its step) rates the
+    # label's action above the actor's (before its step) on the label's observation
+    env = TargetActionEnv()
+    agent = DDPGAgent(DEMO, env.observation_space, env.action_space, seed=0)
+    rng = np.random.default_rng(4)
+
+    def rows(actions: np.ndarray) -> Transitions:
+        obs = rng.uniform(-1, 1, (32, 2)).astype(np.float32)
+        reward = -((actions[:, 0] - 0.6) ** 2)
+        return Transitions(obs, actions, reward, obs, np.ones(32, np.float32))
+
+    def draw() -> np.ndarray:
+        return rng.uniform(-1, 1, (32, 1)).astype(np.float32)
+
+    for _ in range(200):  # a critic that has learnt something of the reward
+        agent.update(rows(draw()), rows(draw()))
+    batch, demos, labels = rows(draw()), rows(draw()), rows(draw())
+    before = copy.deepcopy(agent.actor)
+    out = agent.update(batch, demos, labels=labels)
+    with torch.no_grad():
+        obs, label_actions = torch.as_tensor(labels.obs), torch.as_tensor(labels.actions)
+        keep = agent.critic(obs, label_actions) > agent.critic(obs, before(obs))
+    assert 0.0 < out["bc_share"] < 1.0
+    assert out["bc_share"] == pytest.approx(float(keep.float().mean()), abs=1e-6)
 
 
 def test_behaviour_cloning_follows_the_labels_when_given() -> None:
