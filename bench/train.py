@@ -94,6 +94,19 @@ def updates_only(cfg: DDPGConfig, env: SurveyEnv, updates: int, seed: int) -> fl
     return updates / (time.perf_counter() - t)
 
 
+def loop_split(history: History) -> str:
+    """Where the parallel loop's learning time went: the learner's share updating and waiting
+    for the child, and the child's time per step stepping the environment and acting."""
+    wall = max(history.wall_s - history.eval_s - history.demo_s, 1e-12)
+    steps = max(history.steps, 1)
+    return (
+        f"parallel loop: the learner updated {history.update_s / wall:.0%} of the time and "
+        f"waited for the child {history.wait_s / wall:.0%}; the child stepped the environment "
+        f"{history.collect_env_s / steps * 1e3:.2f} ms a step and acted "
+        f"{history.collect_act_s / steps * 1e3:.2f} ms a step"
+    )
+
+
 def main(console: Console, quick: bool = False) -> None:
     """Print steps/s with learning beside the environment alone and the updates alone."""
     torch.set_num_threads(1)
@@ -151,6 +164,7 @@ def main(console: Console, quick: bool = False) -> None:
             rows,
         )
     )
+    console.print(loop_split(history))
     console.print(
         f"steps/s with learning {learning:.0f} (target >= {TARGET_STEPS_PER_S:.0f} on 2 cores): "
         f"{met}; load avg (1 min) at the end {load_avg()}"

@@ -869,6 +869,13 @@ class History:
     """Time spent in evaluations."""
     demo_s: float = field(default=0.0, compare=False)
     """Time spent demonstrating and pre-training (before the first learning step)."""
+    wait_s: float = field(default=0.0, compare=False)
+    """Time the learner spent waiting for the learning steps' chunks (the parallel loop: the
+    child still stepping; the serial loop: the stepping itself)."""
+    collect_env_s: float = field(default=0.0, compare=False)
+    """Time the learning steps' chunks spent in ``env.step`` and ``env.reset``."""
+    collect_act_s: float = field(default=0.0, compare=False)
+    """Time the learning steps' chunks spent choosing actions (actor, noise)."""
     eval_seed: int | None = None
     """Seed of every evaluation's first episode (each evaluation replays the same episodes)."""
     best_step: int | None = None
@@ -1052,7 +1059,11 @@ def train(
         order(0, reset=demos is not None)
         step = 0
         while step < cfg.total_steps:
+            t_wait = time.perf_counter()
             chunk = source.result()
+            history.wait_s += time.perf_counter() - t_wait
+            history.collect_env_s += chunk.env_s
+            history.collect_act_s += chunk.act_s
             n = len(chunk.rewards)
             if parallel and step + n < cfg.total_steps:
                 order(step + n)  # the child steps on with these weights while we learn

@@ -356,6 +356,11 @@ def test_parallel_collection_reproduces_and_learns() -> None:
     assert h1 == h2 and h1.steps == 1500 and h1.updates == 1400
     assert h1.eval_steps == [500, 1000, 1500] and len(h1.episode_returns) == 1500
     assert h1.eval_returns[-1] > -0.02  # as the serial loop learns it
+    # the loop's time split: the learner's updates and waits fit in its learning time, and
+    # the child's stepping and acting were timed
+    learning = h1.wall_s - h1.eval_s - h1.demo_s
+    assert h1.wait_s >= 0.0 and h1.update_s + h1.wait_s <= learning
+    assert h1.collect_env_s > 0.0 and h1.collect_act_s > 0.0
 
 
 def test_parallel_collection_needs_an_env_factory() -> None:
