@@ -12,8 +12,8 @@ Each trace is a sum of zero-phase Ricker pulses, one per arrival, plus white noi
 
 Not modelled (a later physics engine replaces this module): refraction at the surface and the
 transmission loss into the ground, multiples, dispersion, shadowing between reflectors and
-layered media. Vectorised over traces; the only Python loops run over reflector chunks and
-the six interpolation taps.
+layered media. Vectorised over traces and arrivals; the only Python loop runs over reflector
+chunks.
 """
 
 from __future__ import annotations
