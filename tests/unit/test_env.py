@@ -355,7 +355,11 @@ def _lawnmower_rewards(
 
 def test_truth_reward_signs_the_confidence_by_the_ground_truth() -> None:
     seen = set()
-    for scene_seed in range(1, 60):
+    # scenes that show the four cases with the shipped classifier (1: its first analysis is
+    # right and the episode settles on a wrong class; 2: settles right; 47: a wrong first
+    # analysis, the only one among scenes 1 to 50); should the classifier change and a case go
+    # missing, the assertion below names what was seen, and a scan of range(1, 60) finds others
+    for scene_seed in (1, 2, 47):
         plain, infos, settled = _lawnmower_rewards(scene_seed, truth=False)
         signed, _, _ = _lawnmower_rewards(scene_seed, truth=True)
         first = next(k for k, info in enumerate(infos) if info["analysed"])
