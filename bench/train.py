@@ -166,7 +166,7 @@ def main(console: Console, quick: bool = False) -> None:
     )
     console.print(loop_split(history))
     console.print(
-        f"steps/s with learning {learning:.0f} (target >= {TARGET_STEPS_PER_S:.0f} on 2 cores): "
+        f"steps/s with learning {learning:.1f} (target >= {TARGET_STEPS_PER_S:.0f} on 2 cores): "
         f"{met}; load avg (1 min) at the end {load_avg()}"
         + ("" if (steal := steal_share(ticks)) is None else f"; CPU time stolen {steal:.0%}")
     )
