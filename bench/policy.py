@@ -3,7 +3,7 @@
 The server is the real process (``python -m service.policy.main``: uvicorn with uvloop and
 httptools, on a free 127.0.0.1 port, the default settings: CPU, one torch thread) on a
 checkpoint made here: an untrained DDPG agent of the shipped configuration
-(:data:`scancloud.survey_training.POLICY_CONFIG`: the residual actor, hidden 256, 256, on the
+(:data:`scancloud.survey_training.POLICY_CONFIG`: the residual actor, hidden 128, 128, on the
 frontier survey's base) over the spaces of :class:`scancloud.env.SurveyEnv` (160 observation
 values, 3 actions). The weights do not change the work, so an untrained actor costs what a
 trained one does.

@@ -19,7 +19,7 @@ FRONTIER_BASE = "scancloud.frontier:frontier_survey"
 """The residual actor's base policy: :class:`scancloud.frontier.FrontierSurvey`."""
 
 POLICY_CONFIG = DDPGConfig(
-    hidden=(256, 256),
+    hidden=(128, 128),
     actor_lr=1e-4,
     noise_sigma=0.1,
     learning_starts=0,
@@ -35,7 +35,9 @@ POLICY_CONFIG = DDPGConfig(
     base_policy=FRONTIER_BASE,
     residual_scale=(0.0, 0.5, 0.5),
 )
-"""DDPG on the survey: the paper's buffer (5e4) and minibatch (32); a residual actor on the
+"""DDPG on the survey: the paper's buffer (5e4) and minibatch (32); 128 x 128 networks (as
+accurate on the validation scenes as 256 x 256, whose updates take half as long again; see
+``docs/adaptive.md``); a residual actor on the
 frontier survey (:data:`FRONTIER_BASE`) that leaves the heading to it and corrects speed and
 stacks by up to half their range; learning from demonstrations of
 :class:`~scancloud.survey_policies.FrontierPolicy` (20,000 steps, 20,000 pre-training updates,
@@ -53,10 +55,12 @@ PAPER_ACTOR: dict[str, object] = {
     "relabel_with_base": False,
     "bc_weight": 0.4,
     "actor_lr": 1e-3,
+    "hidden": (256, 256),
 }
 """Overrides of :data:`POLICY_CONFIG` that give the paper's actor, a plain MLP (no residual
 base), with the behaviour cloning it was trained with before the residual actor; the
-reproduction (:mod:`scancloud.reproduction`) trains this one."""
+reproduction (:mod:`scancloud.reproduction`) trains this one, with the 256 x 256 networks its
+report was made with."""
 
 
 def train_survey_policy(
