@@ -22,10 +22,10 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from cli.train_classifier import _advance, _pct
+from cli.train_classifier import _advance, _pct, stacks_table
 from scancloud.analysis import analysis_config
-from scancloud.classifier import Classifier, load_checkpoint
-from scancloud.classifier_training import Evaluation, evaluate
+from scancloud.classifier import load_checkpoint
+from scancloud.classifier_training import Evaluation, evaluate, stack_figures, standard_error
 from scancloud.labels import SHAPES
 from scancloud.shape_data import DataConfig, Dataset, make_dataset
 
@@ -48,11 +48,6 @@ DATA_FIELDS = (
 
 class CheckError(ValueError):
     """The check cannot run as asked (a data seed the checkpoint trained on, a bad file)."""
-
-
-def standard_error(p: float, n: int) -> float:
-    """Binomial standard error ``sqrt(p (1 - p) / n)`` of a rate ``p`` over ``n`` (NaN if 0)."""
-    return math.sqrt(p * (1.0 - p) / n) if n else math.nan
 
 
 def fresh_configs(
@@ -111,27 +106,6 @@ def medium_figures(ev: Evaluation, split: dict[str, float]) -> list[dict]:
     return rows
 
 
-def stack_figures(clf: Classifier, data: Dataset, m: int) -> list[dict]:
-    """Full-coverage accuracy over all media for each stack count the surveys drew."""
-    if data.stacks is None:
-        return []
-    rows = []
-    for beta in np.unique(data.stacks):
-        idx = np.flatnonzero(data.stacks == beta)
-        ev = evaluate(clf, data, idx, m)
-        n = sum(sum(b.values()) for b in ev.count_full_by_points.values())
-        rows.append(
-            {
-                "stacks": int(beta),
-                "accuracy": ev.accuracy_full,
-                "n": n,
-                "standard_error": standard_error(ev.accuracy_full, n),
-                "by_medium": ev.accuracy_full_by_medium,
-            }
-        )
-    return rows
-
-
 def report_markdown(
     command: str,
     checkpoint: Path,
@@ -159,21 +133,8 @@ def report_markdown(
             f"{_pct(r['standard_error'])} | {_pct(r['split_accuracy'])} |"
         )
     if len(by_stacks) > 1:
-        media = [r["medium"] for r in rows]
-        lines += [
-            "",
-            "By the stack count of the survey (full coverage):",
-            "",
-            "| stacks | all media | clouds | standard error | " + " | ".join(media) + " |",
-            "|---" * (4 + len(media)) + "|",
-        ]
-        for r in by_stacks:
-            lines.append(
-                f"| {r['stacks']} | {_pct(r['accuracy'])} | {r['n']} | "
-                f"{_pct(r['standard_error'])} | "
-                + " | ".join(_pct(r["by_medium"][k]) for k in media)
-                + " |"
-            )
+        lines += ["", "By the stack count of the survey (full coverage):", ""]
+        lines += stacks_table(by_stacks, [r["medium"] for r in rows])
     lines += [
         "",
         f"All media: full coverage {_pct(ev.accuracy_full)}, partial coverage "
@@ -223,7 +184,7 @@ def run_check(
     ev = evaluate(clf, data, idx, m)
     split = (extra.get("evaluation") or {}).get("accuracy_full_by_medium", {})
     rows = medium_figures(ev, split)
-    by_stacks = stack_figures(clf, data, m)
+    by_stacks = stack_figures(clf, data, idx, m)
     table = Table(title=f"fresh scenes (data seeds {', '.join(map(str, seeds))}), m = {m}")
     for col in ("medium", "full-coverage acc.", "clouds", "std. error", "training split"):
         table.add_column(col)

@@ -24,6 +24,7 @@ from scancloud.classifier_training import (
     device,
     evaluate,
     split,
+    stack_figures,
     train_classifier,
 )
 from scancloud.shape_data import DataConfig, Dataset, make_dataset
@@ -41,6 +42,22 @@ def _matrix(names: Sequence[str], rows: list[list[int]]) -> list[str]:
     return lines
 
 
+def stacks_table(by_stacks: Sequence[dict], media: Sequence[str]) -> list[str]:
+    """The rows of :func:`~scancloud.classifier_training.stack_figures` as a Markdown table."""
+    lines = [
+        "| stacks | all media | clouds | standard error | " + " | ".join(media) + " |",
+        "|---" * (4 + len(media)) + "|",
+    ]
+    for r in by_stacks:
+        lines.append(
+            f"| {r['stacks']} | {_pct(r['accuracy'])} | {r['n']} | "
+            f"{_pct(r['standard_error'])} | "
+            + " | ".join(_pct(r["by_medium"][k]) for k in media)
+            + " |"
+        )
+    return lines
+
+
 def report_markdown(
     command: str,
     data_cfg: DataConfig,
@@ -51,11 +68,14 @@ def report_markdown(
     sweep_epochs: int | None = None,
     data_seeds: Sequence[int] | None = None,
     reused: bool = False,
+    by_stacks: Sequence[dict] = (),
 ) -> str:
     """The Markdown report of one run (the main grid side in detail, accuracy against m).
 
     ``reused``: the checkpoint's grid side was read from the checkpoint that ``command``
     had trained, not trained again (``seconds`` is then this run's time alone).
+    ``by_stacks``: the main grid side's held-out figures per stack count
+    (:func:`~scancloud.classifier_training.stack_figures`), tabled when there are several.
     """
     seeds = list(data_seeds or (data_cfg.seed,))
     ev = evals[main_m]
@@ -167,6 +187,9 @@ def report_markdown(
         "Confusion (full coverage; rows true, columns predicted):",
         *_matrix(names, ev.confusion),
     ]
+    if len(by_stacks) > 1:
+        lines += ["", "Shape accuracy, full coverage, by the stack count of the survey:", ""]
+        lines += stacks_table(by_stacks, data_cfg.media)
     if ev.material_confusion:
         lines += [
             "",
@@ -318,12 +341,14 @@ def run_training(
             data.save(str(data_path))
     sweep_cfg = dataclasses.replace(train_cfg, epochs=sweep_epochs or epochs, members=1)
     evals: dict[int, Evaluation] = {}
+    by_stacks: list[dict] = []
     # the checkpoint's grid side first, then the others: the report is rewritten after each
     for m in (main_m, *(k for k in data_cfg.ms if k != main_m)):
         cfg = train_cfg if m == main_m else sweep_cfg
         if m == main_m and reused is not None:
             test_idx = split(data, train_cfg.test_share, train_cfg.seed)[1]
             evals[m] = evaluate(reused, data, test_idx, m)
+            by_stacks = stack_figures(reused, data, test_idx, m)
             console.print(
                 f"m = {m} (read from {checkpoint}): held-out full-coverage accuracy "
                 f"{_pct(evals[m].accuracy_full)}"
@@ -339,6 +364,7 @@ def run_training(
         evals[m] = evaluate(clf, data, test_idx, m)
         console.print(f"m = {m}: held-out full-coverage accuracy {_pct(evals[m].accuracy_full)}")
         if m == main_m:
+            by_stacks = stack_figures(clf, data, test_idx, m)
             save_checkpoint(
                 checkpoint,
                 clf.net.cpu(),
@@ -365,11 +391,13 @@ def run_training(
                 sweep_cfg.epochs,
                 seeds,
                 reuse_checkpoint,
+                by_stacks,
             )
         )
-        report.with_suffix(".json").write_text(
-            json.dumps({str(k): dataclasses.asdict(e) for k, e in evals.items()}, indent=1)
-        )
+        figures: dict = {str(k): dataclasses.asdict(e) for k, e in evals.items()}
+        if len(by_stacks) > 1:
+            figures["stacks"] = by_stacks
+        report.with_suffix(".json").write_text(json.dumps(figures, indent=1))
     ev = evals[main_m]
     table = Table(title=f"held-out figures, m = {main_m}")
     for col in ("medium", "shape acc.", "detected", "material acc.", "RoI recall", "RoI prec."):

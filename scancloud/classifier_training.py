@@ -380,4 +380,62 @@ def evaluate(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> Evaluat
     )
 
 
+def standard_error(p: float, n: int) -> float:
+    """Binomial standard error of a rate.
+
+    Parameters
+    ----------
+    p : float
+        The rate, in ``[0, 1]``.
+    n : int
+        The trials it was measured over.
+
+    Returns
+    -------
+    float
+        ``sqrt(p (1 - p) / n)``; NaN when ``n`` is 0.
+    """
+    return math.sqrt(p * (1.0 - p) / n) if n else math.nan
+
+
+def stack_figures(clf: Classifier, data: Dataset, idx: np.ndarray, m: int) -> list[dict]:
+    """Full-coverage accuracy of ``idx`` for each stack count its surveys drew.
+
+    Parameters
+    ----------
+    clf : Classifier
+        The classifier scored.
+    data : Dataset
+        The clouds; ``data.stacks`` holds each survey's stack count.
+    idx : numpy.ndarray
+        The clouds scored (a held-out split, or every cloud of a fresh plan).
+    m : int
+        Grid side of the signatures scored.
+
+    Returns
+    -------
+    list of dict
+        One row per stack count, ascending: ``stacks``, ``accuracy`` (all media), ``n`` (the
+        clouds it counts), ``standard_error`` and ``by_medium`` (accuracy per medium); empty
+        when the data keep no stack counts (every survey of one stack).
+    """
+    if data.stacks is None:
+        return []
+    rows = []
+    for beta in np.unique(data.stacks[idx]):
+        sub = idx[data.stacks[idx] == beta]
+        ev = evaluate(clf, data, sub, m)
+        n = sum(sum(b.values()) for b in ev.count_full_by_points.values())
+        rows.append(
+            {
+                "stacks": int(beta),
+                "accuracy": ev.accuracy_full,
+                "n": n,
+                "standard_error": standard_error(ev.accuracy_full, n),
+                "by_medium": ev.accuracy_full_by_medium,
+            }
+        )
+    return rows
+
+
 MATERIAL_NAMES = tuple(m.value for m in MATERIALS)

@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
-from cli.check_classifier import CheckError, fresh_configs, standard_error
+from cli.check_classifier import CheckError, fresh_configs
 from cli.main import app
 from scancloud.analysis import analysis_config
 from scancloud.classifier import load_checkpoint
+from scancloud.classifier_training import standard_error
 
 CHECKPOINT = Path("scancloud/data/classifier.pt")
 
@@ -75,9 +75,3 @@ def test_fresh_plans_keep_the_checkpoint_data_settings_and_analysis() -> None:
     assert stacked.max_stacks == 4
     with pytest.raises(CheckError, match="seed"):
         fresh_configs({"data": {"seed": 4}}, 8, 1, (4,))
-
-
-def test_standard_error_of_a_rate() -> None:
-    assert standard_error(0.5, 100) == pytest.approx(0.05)
-    assert standard_error(1.0, 10) == 0.0
-    assert math.isnan(standard_error(0.0, 0))

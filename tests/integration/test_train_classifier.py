@@ -43,7 +43,12 @@ def test_a_tiny_run_writes_a_loadable_checkpoint_and_its_report(tmp_path: Path) 
     assert "averages 2 networks" in text and "seeds 1, 2" in text
     figures = json.loads(report.with_suffix(".json").read_text())
     # two plans of 2 scenes per (medium, shape): 4 per cell, 1 of each held out
-    assert set(figures) == {"3", "4"} and figures["3"]["n_test"] == 28
+    assert set(figures) == {"3", "4", "stacks"} and figures["3"]["n_test"] == 28
+    # the held-out clouds of m = 3 by stack count: every scored one counted once
+    assert {r["stacks"] for r in figures["stacks"]} <= {1, 2, 3} and len(figures["stacks"]) > 1
+    scored = sum(sum(b.values()) for b in figures["3"]["count_full_by_points"].values())
+    assert sum(r["n"] for r in figures["stacks"]) == scored
+    assert "by the stack count of the survey" in text and "| stacks | all media |" in text
     assert len(figures["3"]["material_confusion"]) == len(MATERIALS)
     clf, extra = load_checkpoint(ckpt)
     assert clf.config.m == 3 and extra["analysis"]["m"] == 8  # the RoI/signature settings used

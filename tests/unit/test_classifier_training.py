@@ -1,6 +1,7 @@
 """Tests of scancloud.classifier_training: labels, split, members and held-out evaluation."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ from scancloud.classifier_training import (
     band_name,
     evaluate,
     split,
+    stack_figures,
+    standard_error,
     train_classifier,
     trained_labels,
 )
@@ -149,6 +152,31 @@ def test_a_learnable_toy_is_learnt_and_evaluated() -> None:
     for medium, by in ev.accuracy_full_by_points.items():
         for band, acc in by.items():
             assert (acc >= 0.0) if counts[medium][band] else np.isnan(acc)
+
+
+def test_stack_figures_score_each_stack_count_of_the_clouds_given() -> None:
+    data = tiny_data()
+    clf, _, test = train_classifier(data, M, TrainConfig(epochs=1, batch_size=16, net=TINY))
+    assert stack_figures(clf, data, test, M) == []  # no stack counts kept: one stack
+    data = dataclasses.replace(data, stacks=np.arange(len(data)) % 3 + 1)
+    rows = stack_figures(clf, data, test, M)
+    assert [r["stacks"] for r in rows] == [1, 2, 3]
+    scored = (data.detected & ~data.partial)[test]
+    assert sum(r["n"] for r in rows) == int(scored.sum())
+    for r in rows:
+        sub = test[data.stacks[test] == r["stacks"]]
+        ev = evaluate(clf, data, sub, M)
+        assert r["accuracy"] == ev.accuracy_full
+        assert r["by_medium"] == ev.accuracy_full_by_medium
+        assert r["standard_error"] == pytest.approx(standard_error(ev.accuracy_full, r["n"]))
+    only_ones = test[data.stacks[test] == 1]
+    assert [r["stacks"] for r in stack_figures(clf, data, only_ones, M)] == [1]
+
+
+def test_standard_error_of_a_rate() -> None:
+    assert standard_error(0.5, 100) == pytest.approx(0.05)
+    assert standard_error(1.0, 10) == 0.0
+    assert math.isnan(standard_error(0.0, 0))
 
 
 def test_band_names() -> None:
