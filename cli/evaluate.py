@@ -37,6 +37,11 @@ COLUMNS = (
         "A-scans to correct / lawnmower's (paired median)",
         "{:.2f}",
     ),
+    (
+        "shots_to_correct_ratio_median",
+        "shots to correct / lawnmower's (paired median)",
+        "{:.2f}",
+    ),
     ("paired_scenes", "paired scenes", "{:.0f}"),
 )
 
@@ -88,7 +93,8 @@ def report_markdown(
         "Detection: object scenes whose last analysis named an object. Accuracy: the last",
         "analysis named the true class. A-scans to correct: when an analysis first named the",
         "true class. The paired ratio is over the scenes both the policy and the lawnmower got",
-        "right at some point. `frontier` is the hand-written echo-seeking survey DDPG learns",
+        "right at some point; shots are A-scans times their stacks (the same as A-scans for a",
+        "cart of one stack). `frontier` is the hand-written echo-seeking survey DDPG learns",
         "from (`scancloud.survey_policies.FrontierPolicy`), scored as a baseline of its own.",
     ]
     return "\n".join(lines) + "\n"

@@ -614,12 +614,18 @@ def train(
     pretrain: Annotated[
         int | None, typer.Option(help="pre-training updates on them (default: config's)")
     ] = None,
+    base_stacks: Annotated[
+        int, typer.Option(min=1, help="stacks of the frontier survey (base and demonstrator)")
+    ] = 1,
 ) -> None:
     """Train the DDPG cart on the adaptive-survey environment; actor, report, returns plot."""
     from cli.train_policy import run_policy_training
 
     overrides: dict[str, int] = {}
     command = f"scancloud train --steps {steps} --seed {seed}"
+    if base_stacks != 1:
+        overrides["base_stacks"] = base_stacks
+        command += f" --base-stacks {base_stacks}"
     if demo_steps is not None:
         overrides["demo_steps"] = demo_steps
         command += f" --demo-steps {demo_steps}"

@@ -76,7 +76,8 @@ def report_markdown(
         *(
             [
                 f"Residual actor: its action is `{cfg.base_policy}`'s (the frontier survey, "
-                "`scancloud.frontier`) plus the network's correction, at most "
+                f"`scancloud.frontier`, {cfg.base_args.get('stacks', 1)} stack(s) an A-scan) "
+                "plus the network's correction, at most "
                 + (
                     ", ".join(
                         f"{v:g} ({name})"
@@ -144,7 +145,8 @@ def run_policy_training(
     import torch
 
     torch.set_num_threads(threads)
-    overrides = overrides or {}
+    overrides = dict(overrides or {})
+    base_stacks = overrides.pop("base_stacks", 1)
     cfg = DDPGConfig(**{**asdict(POLICY_CONFIG), "total_steps": steps, **overrides})
     env_cfg = EnvConfig()
     started = time.perf_counter()
@@ -164,7 +166,10 @@ def run_policy_training(
 
         out.parent.mkdir(parents=True, exist_ok=True)
         bar.update(task, note=f"{cfg.demo_steps} demonstration steps, then pre-training")
-        history = train_survey_policy(steps, seed, env_cfg, progress, best_path=out, **overrides)
+        history = train_survey_policy(
+            steps, seed, env_cfg, progress, best_path=out, base_stacks=base_stacks, **overrides
+        )
+        cfg = history.agent.cfg
     report_dir.mkdir(parents=True, exist_ok=True)
     plot = report_dir / "policy_returns.png"
     plot_returns(history, plot)

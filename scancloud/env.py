@@ -26,7 +26,8 @@ cloud named the same object, each with confidence ``r_sc`` at least
 
 The observation is :func:`scancloud.observation.build_observation`'s, the function the live
 cart uses too. ``info`` carries the ground truth: the scene's label, whether the last analysis
-classified it correctly, the RoI's plan IoU with the object, A-scans and distance used.
+classified it correctly, the RoI's plan IoU with the object, A-scans, shots (A-scans times
+their stacks) and distance used.
 
 Scenes are split by seed: scene seeds that are multiples of :data:`TEST_SEED_STRIDE` are
 held out (``EnvConfig.split="test"``), never drawn for training.
@@ -456,6 +457,7 @@ class SurveyEnv(gym.Env):
         self.carried = 0.0
         self.battery = 1.0
         self.distance_m = 0.0
+        self.shots = 0
         self.traces = GrowingColumns(2)
         self.points = GrowingColumns(5)  # x, y, depth, amplitude, polarity
         self.latest = np.zeros((0, 2))
@@ -507,6 +509,7 @@ class SurveyEnv(gym.Env):
             "confidence": self.r_sc,
             "roi_iou": self.roi_iou if self.truth_box is not None else math.nan,
             "ascans": self.traces.size,
+            "shots": self.shots,
             "distance_m": self.distance_m,
             "battery": self.battery,
             "steps": self.steps,
@@ -558,6 +561,7 @@ class SurveyEnv(gym.Env):
             ascans = xs.size
             r_amp = float(min(amp.max(), 1.0)) if amp.size else 0.0
         self.battery -= self.cfg.battery.cost(length, ascans, stacks)
+        self.shots += ascans * stacks
         return r_amp
 
     def _analyse(self) -> tuple[float, float]:

@@ -18,7 +18,7 @@ the covered cells, scaled to ``[0, 1]``; ``d_c`` is the distance from the cart i
 observation's normalised coordinates. The best cell is surveyed as a lawnmower would: along x,
 on lines ``line_spacing_m`` apart (the classifier's training surveys), the lower line of the
 cell's row first and the next once the cell is covered that far; between lines and rows the
-cart moves along y. Full speed, one stack.
+cart moves along y. Full speed, ``stacks`` stacks on every A-scan (one by default).
 
 References
 ----------
@@ -53,6 +53,8 @@ class FrontierConfig:
         Duration of one step, s.
     max_stacks : int
         Largest stack count of the action.
+    stacks : int
+        The survey's stack count on every move, ``1 .. max_stacks``.
     line_spacing_m : float
         Distance between survey lines, m.
     base, exponent, distance_offset : float
@@ -68,6 +70,7 @@ class FrontierConfig:
     speed_max_m_per_s: float = 0.5
     step_s: float = 1.0
     max_stacks: int = 8
+    stacks: int = 1
     line_spacing_m: float = 0.25
     base: float = 0.05
     exponent: float = 1.0
@@ -76,6 +79,10 @@ class FrontierConfig:
     max_depth_m: float = 2.0
     map_cells: int = 8
     coverage_traces: int = 20
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.stacks <= self.max_stacks:
+            raise ValueError(f"stacks must be in 1 .. {self.max_stacks}, got {self.stacks}")
 
     @property
     def observation(self) -> ObservationConfig:
@@ -139,7 +146,9 @@ class FrontierSurvey(nn.Module):
         )
         self.register_buffer("middle_offsets", torch.tensor([-1, 0]), persistent=False)
         self.lines = max(1, round(cfg.area_height_m / n / cfg.line_spacing_m))  # per cell
-        self.stacks = -1.0 if cfg.max_stacks > 1 else 0.0  # one stack
+        # the action's stacks coordinate (scancloud.env.encode_action's): -1 for one stack
+        m = cfg.max_stacks
+        self.stacks = 2.0 * (cfg.stacks - 1) / (m - 1) - 1.0 if m > 1 else 0.0
 
     def target_cells(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Column and row (int64, (batch,)) of the cell each observation's survey heads for.

@@ -10,7 +10,8 @@ Definitions (per episode; object scenes are those with a buried object):
 * *detected*: an object scene whose last analysis named an object (any class but ``none``);
 * *correct*: the last analysis named the scene's true class (``none`` for an empty scene);
 * *A-scans to correct*: A-scans recorded when an analysis first named the true class (NaN
-  when none did); likewise the distance driven.
+  when none did); likewise the shots (A-scans times their stacks: what a stacking cart
+  spends in the field) and the distance driven.
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ class EpisodeRecord:
     distance_m: float
     ascans_to_correct: float
     distance_to_correct_m: float
+    shots: int
+    shots_to_correct: float
     steps: int
     episode_return: float
 
@@ -81,7 +84,7 @@ def run_episode(
     """
     obs, info = env.reset(seed=seed, options={"scene_seed": scene_seed})
     policy.reset(env)
-    first_ascans = first_distance = math.nan
+    first_ascans = first_distance = first_shots = math.nan
     total = 0.0
     done = False
     while not done:
@@ -90,6 +93,7 @@ def run_episode(
         done = terminated or truncated
         if info["analysed"] and info["class_correct"] and math.isnan(first_ascans):
             first_ascans, first_distance = float(info["ascans"]), float(info["distance_m"])
+            first_shots = float(info["shots"])
     label = info["label"]
     return EpisodeRecord(
         policy=name,
@@ -103,6 +107,8 @@ def run_episode(
         distance_m=float(info["distance_m"]),
         ascans_to_correct=first_ascans,
         distance_to_correct_m=first_distance,
+        shots=int(info["shots"]),
+        shots_to_correct=first_shots,
         steps=int(info["steps"]),
         episode_return=total,
     )
@@ -259,9 +265,23 @@ def _median(values: list[float]) -> float:
     return float(np.median(v)) if v.size else math.nan
 
 
+def _paired_ratios(
+    rs: list[EpisodeRecord], ref: Mapping[int, EpisodeRecord], field: str
+) -> list[float]:
+    """``field`` of each record over the reference's on the same scene, where both are set."""
+    return [
+        getattr(r, field) / getattr(ref[r.scene_seed], field)
+        for r in rs
+        if r.scene_seed in ref
+        and not math.isnan(getattr(r, field))
+        and not math.isnan(getattr(ref[r.scene_seed], field))
+    ]
+
+
 def summarise(records: list[EpisodeRecord], reference: str = "lawnmower") -> dict[str, dict]:
     """Per policy: episodes, detection rate, accuracy, medians to a correct class, and the
-    paired ratio of A-scans to a correct class against ``reference`` (scenes both got right).
+    paired ratios of A-scans and of shots to a correct class against ``reference`` (scenes
+    both got right).
     """
     by_policy: dict[str, list[EpisodeRecord]] = {}
     for r in records:
@@ -270,13 +290,7 @@ def summarise(records: list[EpisodeRecord], reference: str = "lawnmower") -> dic
     out = {}
     for name, rs in by_policy.items():
         objects = [r for r in rs if r.label != "none"]
-        paired = [
-            r.ascans_to_correct / ref[r.scene_seed].ascans_to_correct
-            for r in rs
-            if r.scene_seed in ref
-            and not math.isnan(r.ascans_to_correct)
-            and not math.isnan(ref[r.scene_seed].ascans_to_correct)
-        ]
+        paired = _paired_ratios(rs, ref, "ascans_to_correct")
         out[name] = {
             "episodes": len(rs),
             "detection_rate": float(np.mean([r.detected for r in objects]))
@@ -287,6 +301,8 @@ def summarise(records: list[EpisodeRecord], reference: str = "lawnmower") -> dic
             "ascans_to_correct_median": _median([r.ascans_to_correct for r in rs]),
             "distance_to_correct_median_m": _median([r.distance_to_correct_m for r in rs]),
             "ascans_to_correct_ratio_median": _median(paired),
+            "shots_to_correct_median": _median([r.shots_to_correct for r in rs]),
+            "shots_to_correct_ratio_median": _median(_paired_ratios(rs, ref, "shots_to_correct")),
             "paired_scenes": len(paired),
         }
     return out

@@ -143,8 +143,8 @@ def frontier_config(
     env: SurveyEnv, line_spacing_m: float = FrontierConfig.line_spacing_m, **score: float
 ) -> FrontierConfig:
     """The :class:`~scancloud.frontier.FrontierConfig` of ``env`` (its scene's area, once
-    reset, else its scene distribution's; its speeds, step, stacks and observation layout),
-    with the survey's line spacing and score."""
+    reset, else its scene distribution's; its speeds, step, largest stack count and
+    observation layout), with the survey's line spacing, score and stack count."""
     c, o = env.cfg, env.cfg.observation
     if env.scene is not None:
         a = env.scene.area
@@ -222,6 +222,8 @@ class FrontierPolicy:
         Distance between survey lines, m.
     base, exponent, distance_offset : float
         The cell score's parameters.
+    stacks : int
+        Stacks of every A-scan.
     """
 
     def __init__(
@@ -230,9 +232,15 @@ class FrontierPolicy:
         base: float = FrontierConfig.base,
         exponent: float = FrontierConfig.exponent,
         distance_offset: float = FrontierConfig.distance_offset,
+        stacks: int = FrontierConfig.stacks,
     ) -> None:
         self.line_spacing_m = line_spacing_m
-        self.score = {"base": base, "exponent": exponent, "distance_offset": distance_offset}
+        self.score = {
+            "base": base,
+            "exponent": exponent,
+            "distance_offset": distance_offset,
+            "stacks": stacks,
+        }
         self.survey: FrontierSurvey | None = None
 
     def reset(self, env: SurveyEnv) -> None:

@@ -71,6 +71,7 @@ def train_survey_policy(
     best_path: str | Path | None = None,
     classifier: ClassifierLike | None = None,
     analysis: AnalysisConfig | None = None,
+    base_stacks: int = 1,
     **overrides: object,
 ) -> History:
     """Train DDPG on :class:`~scancloud.env.SurveyEnv` (training scene seeds only).
@@ -90,6 +91,9 @@ def train_survey_policy(
     classifier, analysis : ClassifierLike, AnalysisConfig, optional
         What the periodic analysis classifies with (:class:`~scancloud.env.SurveyEnv`; the
         shipped classifier when None).
+    base_stacks : int
+        The frontier survey's stack count, as the residual actor's base and as the
+        demonstrator (with the default :data:`FRONTIER_BASE` and no ``base_args``).
     **overrides
         Fields of :data:`POLICY_CONFIG` to change.
 
@@ -105,7 +109,7 @@ def train_survey_policy(
     make_env = partial(SurveyEnv, env_config, classifier, analysis)
     env, eval_env = make_env(), make_env()
     if cfg.base_policy == FRONTIER_BASE and not cfg.base_args:
-        cfg = replace(cfg, base_args=frontier_config(env).to_dict())
+        cfg = replace(cfg, base_args=frontier_config(env, stacks=base_stacks).to_dict())
     return train(
         cfg,
         env,
@@ -113,16 +117,17 @@ def train_survey_policy(
         eval_env=eval_env,
         progress=progress,
         best_path=best_path,
-        demonstrator=frontier_demonstrator,
+        demonstrator=partial(frontier_demonstrator, stacks=base_stacks),
         env_factory=make_env,
     )
 
 
-def frontier_demonstrator(env: gym.Env) -> Callable[[np.ndarray], np.ndarray]:
-    """``obs -> action`` of :class:`~scancloud.survey_policies.FrontierPolicy` in ``env``
-    (module level, so that :func:`scancloud.ddpg.train` can send it to its child process)."""
+def frontier_demonstrator(env: gym.Env, stacks: int = 1) -> Callable[[np.ndarray], np.ndarray]:
+    """``obs -> action`` of :class:`~scancloud.survey_policies.FrontierPolicy` (of ``stacks``
+    stacks) in ``env`` (module level, so that :func:`scancloud.ddpg.train` can send it, or a
+    :func:`functools.partial` of it, to its child process)."""
     survey = env.unwrapped
     if not isinstance(survey, SurveyEnv):
         raise TypeError(f"the frontier survey steers a SurveyEnv, not {type(survey).__name__}")
-    teacher = FrontierPolicy()
+    teacher = FrontierPolicy(stacks=stacks)
     return partial(teacher.act, survey)

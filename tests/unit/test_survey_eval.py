@@ -35,6 +35,8 @@ def record(policy: str, seed: int, label: str, predicted: str, to_correct: float
         distance_m=50.0,
         ascans_to_correct=to_correct,
         distance_to_correct_m=to_correct / 20,
+        shots=2000 if policy == "ddpg" else 1000,
+        shots_to_correct=to_correct * (2 if policy == "ddpg" else 1),
         steps=100,
         episode_return=1.0,
     )
@@ -64,6 +66,9 @@ def test_summary_by_hand() -> None:
     # only scene 0 was right for both: 400 / 800
     assert s["ddpg"]["ascans_to_correct_ratio_median"] == 0.5
     assert s["ddpg"]["paired_scenes"] == 1
+    # the ddpg cart of these records stacks two: 800 shots against 800
+    assert s["ddpg"]["shots_to_correct_median"] == 700
+    assert s["ddpg"]["shots_to_correct_ratio_median"] == 1.0
     assert s["lawnmower"]["ascans_to_correct_ratio_median"] == 1.0
 
 
@@ -83,8 +88,12 @@ def test_policies_run_on_held_out_scenes_only() -> None:
         # at most a full-speed move's A-scans a step; none on a transit move
         assert 0 < r.steps <= 12 and 0 <= r.ascans <= per_step * r.steps
         assert r.ascans > 0 or r.policy == "random_walk"
+        # the lawnmower stacks one, the random walk from one to eight
+        assert r.ascans <= r.shots <= env.cfg.max_stacks * r.ascans
+        assert r.shots == r.ascans or r.policy == "random_walk"
         if not math.isnan(r.ascans_to_correct):
             assert r.ascans_to_correct <= r.ascans
+            assert r.ascans_to_correct <= r.shots_to_correct <= r.shots
     with pytest.raises(ValueError, match="training seed"):
         evaluate_policies(env, {"lawnmower": LawnmowerPolicy()}, [7])
 

@@ -7,6 +7,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import pytest
 import torch
 
 from scancloud.ddpg import DDPGAgent, DDPGConfig, Transitions
@@ -81,6 +82,25 @@ def test_the_frontier_survey_drives_lawnmower_lines() -> None:
     # the moves along x lie on the 0.25 m lines (line centres at 0.125 + k 0.25, within 5 cm)
     offsets = (np.asarray(along_x_y) - 0.125) / 0.25
     assert len(offsets) > 20 and np.all(np.abs(offsets - np.round(offsets)) * 0.25 <= 0.05 + 1e-9)
+
+
+def test_a_stacking_frontier_survey_moves_as_the_one_stack_survey_with_its_stacks() -> None:
+    env = SurveyEnv(EnvConfig(split="test"))
+    one, two = FrontierPolicy(), FrontierPolicy(stacks=2)
+    obs, _ = env.reset(seed=0, options={"scene_seed": 5})
+    one.reset(env)
+    two.reset(env)
+    for _ in range(30):
+        a1, a2 = one.act(env, obs), two.act(env, obs)
+        np.testing.assert_array_equal(a1[:2], a2[:2])
+        assert decode_action(a1, env.cfg)[2] == 1 and decode_action(a2, env.cfg)[2] == 2
+        obs, _, terminated, truncated, info = env.step(a2)
+        if terminated or truncated:
+            break
+    # a two-stack A-scan is two shots (scancloud.env's battery and info)
+    assert info["ascans"] > 0 and info["shots"] == 2 * info["ascans"]
+    with pytest.raises(ValueError, match=r"stacks must be in 1 \.\. 8"):
+        FrontierSurvey(replace(frontier_config(env), stacks=9))
 
 
 def test_the_batched_survey_acts_as_the_policy_does_one_step_at_a_time() -> None:
