@@ -623,15 +623,15 @@ def train(
 
     overrides: dict[str, int] = {}
     command = f"scancloud train --steps {steps} --seed {seed}"
-    if base_stacks != 1:
-        overrides["base_stacks"] = base_stacks
-        command += f" --base-stacks {base_stacks}"
     if demo_steps is not None:
         overrides["demo_steps"] = demo_steps
         command += f" --demo-steps {demo_steps}"
     if pretrain is not None:
         overrides["pretrain_updates"] = pretrain
         command += f" --pretrain {pretrain}"
+    if base_stacks != 1:
+        overrides["base_stacks"] = base_stacks
+        command += f" --base-stacks {base_stacks}"
     run_policy_training(console, steps, seed, out, report_dir, command, threads, overrides)
 
 
