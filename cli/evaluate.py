@@ -1,4 +1,5 @@
-"""``scancloud evaluate``: the DDPG cart against a lawnmower and a random walk, held out."""
+"""``scancloud evaluate``: the DDPG cart against a lawnmower and a random walk, held out (or on
+validation scenes, to choose between carts)."""
 
 from __future__ import annotations
 
@@ -14,10 +15,11 @@ from rich.table import Table
 
 from scancloud.env import EnvConfig, early_end_rule, recording_rule
 from scancloud.survey_eval import (
+    VALIDATION_START,
     EpisodeRecord,
     evaluate_in_processes,
     held_out_policies,
-    held_out_seeds,
+    scene_seeds,
     summarise,
 )
 
@@ -67,15 +69,27 @@ def verdict(summary: dict[str, dict]) -> tuple[bool, str]:
 
 
 def report_markdown(
-    command: str, summary: dict[str, dict], by_medium: dict[str, dict], verdict_line: str, s: float
+    command: str,
+    summary: dict[str, dict],
+    by_medium: dict[str, dict],
+    verdict_line: str,
+    s: float,
+    validation: bool = False,
 ) -> str:
-    """The Markdown evaluation report."""
-    env_cfg = EnvConfig(split="test")  # what scancloud evaluate runs (held_out_policies)
+    """The Markdown evaluation report (of held-out scenes, or of validation scenes)."""
+    env_cfg = EnvConfig(split="train" if validation else "test")  # held_out_policies'
+    scenes = (
+        f"validation seeds (the training split's from {VALIDATION_START}, not multiples of 5), "
+        "for choosing between carts; held-out scores come from `scancloud evaluate` without "
+        "`--validation`"
+        if validation
+        else "held-out seeds (multiples of 5), never drawn in training"
+    )
     lines = [
-        "# Adaptive survey: held-out evaluation",
+        f"# Adaptive survey: {'validation' if validation else 'held-out'} evaluation",
         "",
-        f"Made by `{command}` in {s / 60:.1f} min. Scenes: held-out seeds (multiples of 5), "
-        "never drawn in training; each policy surveys the same scenes with the same noise; "
+        f"Made by `{command}` in {s / 60:.1f} min. Scenes: {scenes}; each policy surveys the "
+        "same scenes with the same noise; "
         f"{recording_rule(env_cfg)}; {early_end_rule(env_cfg)}.",
         "",
         "| policy | " + " | ".join(c[1] for c in COLUMNS) + " |",
@@ -116,9 +130,10 @@ def run_evaluation(
     line_spacing_m: float,
     command: str,
     workers: int = 1,
+    validation: bool = False,
 ) -> bool:
-    """Run the four policies on ``scenes`` held-out scenes in ``workers`` processes; print
-    and write the report.
+    """Run the four policies on ``scenes`` held-out (or validation) scenes in ``workers``
+    processes; print and write the report.
 
     Returns False (and runs nothing) when the actor checkpoint is missing.
     """
@@ -128,19 +143,21 @@ def run_evaluation(
     if not checkpoint.is_file():
         console.print(f"[red]no actor checkpoint at {checkpoint}: make it with `scancloud train`")
         return False
-    setup = partial(held_out_policies, str(checkpoint), line_spacing_m)
+    setup = partial(held_out_policies, str(checkpoint), line_spacing_m, validation=validation)
     started = time.perf_counter()
     with Progress(console=console) as bar:
         task = bar.add_task("episodes", total=scenes * N_POLICIES)
         records = evaluate_in_processes(
             setup,
-            held_out_seeds(scenes),
+            scene_seeds("validation" if validation else "test", scenes),
             workers,
             progress=lambda n: bar.update(task, completed=n),
+            split="train" if validation else "test",
         )
     summary = summarise(records)
     _, line = verdict(summary)
-    table = Table(title=f"held-out evaluation, {scenes} scenes")
+    what = "validation" if validation else "held-out"
+    table = Table(title=f"{what} evaluation, {scenes} scenes")
     table.add_column("policy")
     for _, title, _ in COLUMNS:
         table.add_column(title, justify="right")
@@ -151,11 +168,12 @@ def run_evaluation(
     seconds = time.perf_counter() - started
     report.parent.mkdir(parents=True, exist_ok=True)
     by_medium = accuracy_by_medium(records)
-    report.write_text(report_markdown(command, summary, by_medium, line, seconds))
+    report.write_text(report_markdown(command, summary, by_medium, line, seconds, validation))
     report.with_suffix(".json").write_text(
         json.dumps(
             {
                 "command": command,
+                "split": what,
                 "summary": summary,
                 "accuracy_by_medium": by_medium,
                 "episodes": [r.to_dict() for r in records],

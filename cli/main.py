@@ -637,21 +637,38 @@ def train(
 
 @app.command()
 def evaluate(
-    scenes: Annotated[int, typer.Option(help="held-out scenes")] = 60,
+    scenes: Annotated[int, typer.Option(help="held-out (or validation) scenes")] = 60,
     checkpoint: Annotated[Path, typer.Option(help="DDPG actor")] = Path("scancloud/data/policy.pt"),
-    report: Annotated[Path, typer.Option(help="Markdown report to write (and .json)")] = Path(
-        "docs/results/evaluation.md"
-    ),
+    report: Annotated[
+        Path | None,
+        typer.Option(
+            help="Markdown report to write (and .json); default docs/results/evaluation.md, "
+            "or evaluation_validation.md with --validation"
+        ),
+    ] = None,
     line_spacing_m: Annotated[float, typer.Option(help="the lawnmower's line spacing")] = 0.25,
     workers: Annotated[
         int, typer.Option(min=1, help="processes sharing the scenes (same records as one)")
     ] = 2,
+    validation: Annotated[
+        bool,
+        typer.Option(
+            "--validation",
+            help="score on validation scenes of the training split (to choose between carts)",
+        ),
+    ] = False,
 ) -> None:
     """DDPG against a lawnmower, a random walk and its frontier teacher on held-out scenes."""
     from cli.evaluate import run_evaluation
 
-    command = f"scancloud evaluate --scenes {scenes}"
-    ok = run_evaluation(console, scenes, checkpoint, report, line_spacing_m, command, workers)
+    command = f"scancloud evaluate --scenes {scenes}" + (" --validation" if validation else "")
+    if report is None:
+        report = Path("docs/results") / (
+            "evaluation_validation.md" if validation else "evaluation.md"
+        )
+    ok = run_evaluation(
+        console, scenes, checkpoint, report, line_spacing_m, command, workers, validation
+    )
     raise typer.Exit(0 if ok else 1)
 
 

@@ -5,6 +5,10 @@ records when the periodic analysis first named the scene's true class; :func:`ev
 runs every policy on the same held-out scene seeds (``split="test"``: seeds no training run
 drew) and :func:`summarise` makes the table ``scancloud evaluate`` prints.
 
+Choices between trained carts (seeds, configurations) are made on *validation* scenes
+(:func:`validation_seeds`): scenes of the training split that the runs' own draws among
+2**31 seeds all but never meet, so that the held-out scenes score a cart once it is chosen.
+
 Definitions (per episode; object scenes are those with a buried object):
 
 * *detected*: an object scene whose last analysis named an object (any class but ``none``);
@@ -114,6 +118,14 @@ def run_episode(
     )
 
 
+SPLITS = ("test", "validation")
+"""What ``scancloud evaluate`` scores on: held-out scenes, or validation scenes."""
+
+VALIDATION_START = 188
+"""The first validation scene seed (the training split's seeds from here on; the 150 below it
+served in the choices of ``docs/adaptive.md`` made before the validation scenes)."""
+
+
 def held_out_seeds(n: int, start: int = 0) -> list[int]:
     """The first ``n`` held-out scene seeds from ``start`` (multiples of the test stride)."""
     seeds, s = [], start
@@ -124,12 +136,32 @@ def held_out_seeds(n: int, start: int = 0) -> list[int]:
     return seeds
 
 
-def _held_out(scene_seeds: Iterable[int]) -> list[int]:
-    """The seeds as a list; a ValueError names the first that is not a held-out one."""
+def validation_seeds(n: int, start: int = VALIDATION_START) -> list[int]:
+    """The first ``n`` training-split scene seeds from ``start``: the validation scenes."""
+    seeds, s = [], start
+    while len(seeds) < n:
+        if not is_test_seed(s):
+            seeds.append(s)
+        s += 1
+    return seeds
+
+
+def scene_seeds(split: str, n: int) -> list[int]:
+    """The first ``n`` scene seeds of ``split`` (:data:`SPLITS`)."""
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    return held_out_seeds(n) if split == "test" else validation_seeds(n)
+
+
+def _of_split(scene_seeds: Iterable[int], env_split: str) -> list[int]:
+    """The seeds as a list; a ValueError names the first that is not of the environment's
+    split (``test``: held-out seeds; ``train``: training seeds, the validation scenes)."""
     seeds = list(scene_seeds)
     for s in seeds:
-        if not is_test_seed(s):
+        if env_split == "test" and not is_test_seed(s):
             raise ValueError(f"scene seed {s} is a training seed, not a held-out one")
+        if env_split != "test" and is_test_seed(s):
+            raise ValueError(f"scene seed {s} is a held-out seed, not a training one")
     return seeds
 
 
@@ -144,9 +176,10 @@ def evaluate_policies(
     Raises
     ------
     ValueError
-        When a scene seed is not a held-out one.
+        When a scene seed is not of ``env``'s split (held-out seeds for ``split="test"``,
+        training seeds otherwise).
     """
-    seeds = _held_out(scene_seeds)
+    seeds = _of_split(scene_seeds, env.cfg.split)
     records = []
     for k, scene_seed in enumerate(seeds):
         for name, policy in policies.items():
@@ -168,8 +201,10 @@ def held_out_policies(
     checkpoint: str | None,
     line_spacing_m: float = 0.25,
     env_config: EnvConfig | None = None,
+    validation: bool = False,
 ) -> tuple[SurveyEnv, dict[str, SurveyPolicy]]:
-    """The environment on held-out scenes and the policies ``scancloud evaluate`` compares.
+    """The environment on held-out (or validation) scenes and the policies ``scancloud
+    evaluate`` compares.
 
     Parameters
     ----------
@@ -178,7 +213,11 @@ def held_out_policies(
     line_spacing_m : float
         The lawnmower's and the frontier survey's line spacing, m.
     env_config : EnvConfig, optional
-        The environment (``EnvConfig(split="test")`` when None); its split must be ``test``.
+        The environment (``EnvConfig(split="test")``, or ``split="train"`` with
+        ``validation``, when None); its split must be ``test``, or ``train`` with
+        ``validation``.
+    validation : bool
+        Score on validation scenes (:func:`validation_seeds`, of the training split).
 
     Returns
     -------
@@ -187,9 +226,11 @@ def held_out_policies(
     """
     from scancloud.ddpg import DDPGAgent
 
-    cfg = env_config or EnvConfig(split="test")
-    if cfg.split != "test":
-        raise ValueError(f"held-out evaluation needs split='test', not {cfg.split!r}")
+    split = "train" if validation else "test"
+    cfg = env_config or EnvConfig(split=split)
+    if cfg.split != split:
+        what = "validation" if validation else "held-out evaluation"
+        raise ValueError(f"{what} needs split={split!r}, not {cfg.split!r}")
     policies: dict[str, SurveyPolicy] = {}
     if checkpoint is not None:
         agent = DDPGAgent.load(Path(checkpoint), device="cpu", actor_only=True)
@@ -217,6 +258,7 @@ def evaluate_in_processes(
     scene_seeds: Iterable[int],
     workers: int,
     progress: Callable[[int], None] | None = None,
+    split: str = "test",
 ) -> list[EpisodeRecord]:
     """:func:`evaluate_policies` with the scenes shared among ``workers`` processes.
 
@@ -230,20 +272,24 @@ def evaluate_in_processes(
     setup : callable
         ``() -> (env, policies)``, see :data:`PolicySetup`.
     scene_seeds : iterable of int
-        Held-out scene seeds.
+        Scene seeds of ``split``.
     workers : int
         Processes (1: in this process).
     progress : callable, optional
         Called with the number of records so far.
 
+    split : str
+        The environment's split that the seeds must be of (``test``: held-out seeds;
+        ``train``: validation scenes).
+
     Raises
     ------
     ValueError
-        When a scene seed is not a held-out one, or ``workers < 1``.
+        When a scene seed is not of ``split``, or ``workers < 1``.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    seeds = _held_out(scene_seeds)
+    seeds = _of_split(scene_seeds, split)
     if workers == 1:
         env, policies = setup()
         return evaluate_policies(env, policies, seeds, progress)

@@ -9,6 +9,7 @@ import torch
 
 from scancloud.ddpg import DDPGAgent
 from scancloud.env import TEST_SEED_STRIDE, SurveyEnv, decode_action
+from scancloud.survey_eval import VALIDATION_START
 from scancloud.survey_training import FRONTIER_BASE
 from tests.conftest import run_cli
 
@@ -69,6 +70,23 @@ def test_train_then_evaluate(tmp_path) -> None:
             e["policy"] != "lawnmower" or e["shots"] == e["ascans"]
         )
     assert "held-out evaluation" in report.read_text().lower()
+
+    # validation scenes, for choosing between carts: training-split seeds, a report of its own
+    report = tmp_path / "validation.md"
+    out = run_cli(
+        "evaluate",
+        "--scenes",
+        "1",
+        "--validation",
+        "--checkpoint",
+        str(actor),
+        "--report",
+        str(report),
+    )
+    data = json.loads(report.with_suffix(".json").read_text())
+    assert data["split"] == "validation" and len(data["episodes"]) == 4
+    assert all(e["scene_seed"] == VALIDATION_START for e in data["episodes"])
+    assert "validation evaluation" in report.read_text().lower()
 
 
 def test_evaluate_without_an_actor_says_how_to_make_one(tmp_path) -> None:

@@ -17,7 +17,9 @@ from scancloud.survey_eval import (
     held_out_policies,
     held_out_seeds,
     run_episode,
+    scene_seeds,
     summarise,
+    validation_seeds,
 )
 from scancloud.survey_policies import LawnmowerPolicy, RandomWalkPolicy
 
@@ -45,6 +47,15 @@ def record(policy: str, seed: int, label: str, predicted: str, to_correct: float
 def test_held_out_seeds_are_the_test_split() -> None:
     assert held_out_seeds(4) == [0, 5, 10, 15]
     assert held_out_seeds(2, start=6) == [10, 15]
+
+
+def test_validation_seeds_are_training_seeds_from_their_start() -> None:
+    assert validation_seeds(5) == [188, 189, 191, 192, 193]
+    assert validation_seeds(2, start=4) == [4, 6]
+    assert scene_seeds("validation", 3) == validation_seeds(3)
+    assert scene_seeds("test", 3) == [0, 5, 10]
+    with pytest.raises(ValueError, match="split must be one of"):
+        scene_seeds("train", 3)
 
 
 def test_summary_by_hand() -> None:
@@ -141,3 +152,19 @@ def test_random_walk_depends_on_its_scene_not_on_the_episodes_before() -> None:
 def test_held_out_policies_refuse_training_scenes() -> None:
     with pytest.raises(ValueError, match="split='test'"):
         held_out_policies(None, env_config=EnvConfig(split="train"))
+    with pytest.raises(ValueError, match="split='train'"):
+        held_out_policies(None, env_config=EnvConfig(split="test"), validation=True)
+
+
+def test_validation_runs_on_training_scenes_and_refuses_held_out_ones() -> None:
+    setup = partial(
+        held_out_policies, None, 0.25, EnvConfig(max_steps=6, split="train"), validation=True
+    )
+    env, policies = setup()
+    seeds = validation_seeds(2)
+    recs = evaluate_policies(env, {"lawnmower": policies["lawnmower"]}, seeds)
+    assert [r.scene_seed for r in recs] == seeds and all(r.steps == 6 for r in recs)
+    with pytest.raises(ValueError, match="held-out seed, not a training one"):
+        evaluate_policies(env, policies, [188, 190])
+    with pytest.raises(ValueError, match="held-out seed, not a training one"):
+        evaluate_in_processes(setup, [190], workers=2, split="train")
