@@ -126,24 +126,24 @@ VALIDATION_START = 188
 served in the choices of ``docs/adaptive.md`` made before the validation scenes)."""
 
 
-def held_out_seeds(n: int, start: int = 0) -> list[int]:
-    """The first ``n`` held-out scene seeds from ``start`` (multiples of the test stride)."""
+def _first_seeds(n: int, start: int, held_out: bool) -> list[int]:
+    """The first ``n`` scene seeds from ``start`` that are held-out ones (or training ones)."""
     seeds, s = [], start
     while len(seeds) < n:
-        if is_test_seed(s):
+        if is_test_seed(s) == held_out:
             seeds.append(s)
         s += 1
     return seeds
+
+
+def held_out_seeds(n: int, start: int = 0) -> list[int]:
+    """The first ``n`` held-out scene seeds from ``start`` (multiples of the test stride)."""
+    return _first_seeds(n, start, held_out=True)
 
 
 def validation_seeds(n: int, start: int = VALIDATION_START) -> list[int]:
     """The first ``n`` training-split scene seeds from ``start``: the validation scenes."""
-    seeds, s = [], start
-    while len(seeds) < n:
-        if not is_test_seed(s):
-            seeds.append(s)
-        s += 1
-    return seeds
+    return _first_seeds(n, start, held_out=False)
 
 
 def scene_seeds(split: str, n: int) -> list[int]:
