@@ -18,6 +18,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from scancloud.coverage import first_coverage
 from scancloud.fisher import signature
 from scancloud.medium import C0_M_PER_NS, Medium
 from scancloud.migration import MigrationConfig, focus_points
@@ -106,6 +107,20 @@ class AnalysisConfig:
         0.5 m of its box and 90.4 % over the whole cloud (partial coverage 61.2 / 70.1 /
         74.1 %); where the RoI kept less than 80 % of the object's core, the shipped
         RoI-only classifier was right on 51 % of the clouds, elsewhere on 95 %.
+    revisit_radius_m : float or None
+        The analysis reads a cloud as the survey that recorded each spot of ground once
+        would have made it (:func:`scancloud.coverage.first_coverage`): the points of an
+        A-scan within this of an A-scan kept before it (half the 0.05 m trace spacing of the
+        classifier's surveys) are left out, as the classifier learnt from surveys that cover
+        their ground once; a survey recorded more densely is read at about that spacing
+        (half its own spacing keeps every trace). The classifier's training clouds
+        lose nothing (84 of its plan checked), the environment's lawnmower next to nothing
+        (6 of 2,000 held-out episodes changed); an adaptive cart, which drives back over
+        recorded ground, loses its second coverage, about a tenth of its A-scans. None reads
+        every point. On the 2,000 held-out scenes of ``scancloud
+        evaluate`` it raised the shipped adaptive cart from 86.4 % to 87.3 % and its
+        frontier base from 87.0 % to 87.5 % (the lawnmower 87.1 % to 87.2 %;
+        ``docs/adaptive.md``).
     """
 
     roi: RoiConfig = field(default_factory=RoiConfig)
@@ -118,6 +133,7 @@ class AnalysisConfig:
     rotate_plan: bool = True
     migration: MigrationConfig = field(default_factory=MigrationConfig)
     focus_reach_m: float | None = None
+    revisit_radius_m: float | None = 0.025
 
     def for_medium(self, medium: Medium) -> AnalysisConfig:
         """This configuration for a survey in ``medium``: its attenuation, velocity, layers."""
@@ -133,6 +149,8 @@ class AnalysisConfig:
             raise ValueError(
                 f"signature_scope must be one of {', '.join(SCOPES)}, not {self.signature_scope}"
             )
+        if self.revisit_radius_m is not None and not self.revisit_radius_m > 0:
+            raise ValueError(f"revisit_radius_m must be > 0 or None, got {self.revisit_radius_m}")
 
 
 @dataclass(frozen=True)
@@ -201,6 +219,10 @@ class CloudAnalysis:
     described : numpy.ndarray
         float64 (k, 4): the points the signature describes and their weights, ``(x, y,
         depth, w)`` (:func:`described_signature` gives the signature of another grid side).
+    analysed : numpy.ndarray or None
+        bool (n,), the cloud's points the analysis read (:attr:`AnalysisConfig.revisit_radius_m`);
+        None when it read every point. The RoI's ``point_mask`` and ``n_points`` are of the
+        whole cloud; a point left out is in no RoI.
     """
 
     roi: RoiResult
@@ -209,6 +231,7 @@ class CloudAnalysis:
     scalars: np.ndarray
     prediction: Any = None
     described: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    analysed: np.ndarray | None = None
 
     @property
     def r_sc(self) -> float:
@@ -493,6 +516,16 @@ def analyse_cloud(
     """
     cfg = config or AnalysisConfig()
     x, y, d, a = (np.asarray(v, np.float64) for v in (x, y, depth, amplitude))
+    if cfg.revisit_radius_m is not None and x.size:
+        first = first_coverage(x, y, cfg.revisit_radius_m)
+        if not first.all():
+            sp = None if polarity is None else np.asarray(polarity)[first]
+            once = replace(cfg, revisit_radius_m=None)
+            part = analyse_cloud(x[first], y[first], d[first], a[first], once, classifier, sp)
+            mask = np.zeros(x.size, bool)
+            mask[first] = part.roi.point_mask
+            roi = replace(part.roi, point_mask=mask, n_points=int(x.size))
+            return replace(part, roi=roi, analysed=first)
     roi = find_roi(x, y, d, a, cfg.roi)
     keep = signature_points(roi, a, cfg.signature_scope)
     sx, sy, sd, sa = x[keep], y[keep], d[keep], a[keep]

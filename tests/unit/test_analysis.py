@@ -336,11 +336,13 @@ class FakeClassifier:
 
 
 def blob_cloud(seed: int = 0) -> tuple[np.ndarray, ...]:
-    """Weak uniform clutter over 2 x 2 x 1 m and a bright blob at (1, 1, 0.5)."""
+    """Weak uniform clutter over 2 x 2 x 1 m and a bright blob at (1, 1, 0.5), picked on
+    A-scans 0.05 m apart (the points of an A-scan share its position)."""
     rng = np.random.default_rng(seed)
     n_bg, n_obj = 3000, 300
     x = np.concatenate([rng.uniform(0, 2, n_bg), rng.normal(1.0, 0.05, n_obj)])
     y = np.concatenate([rng.uniform(0, 2, n_bg), rng.normal(1.0, 0.05, n_obj)])
+    x, y = np.round(x / 0.05) * 0.05, np.round(y / 0.05) * 0.05
     d = np.concatenate([rng.uniform(0.05, 1.0, n_bg), rng.normal(0.5, 0.03, n_obj)])
     a = np.concatenate([rng.uniform(0.002, 0.01, n_bg), rng.uniform(0.05, 0.1, n_obj)])
     return x, y, d, a
@@ -417,6 +419,34 @@ def test_analyse_cloud_deterministic() -> None:
     np.testing.assert_array_equal(first.signature, second.signature)
     np.testing.assert_array_equal(first.scalars, second.scalars)
     np.testing.assert_array_equal(first.roi.point_mask, second.roi.point_mask)
+
+
+def test_a_cloud_covered_twice_is_analysed_as_its_first_coverage() -> None:
+    x, y, d, a = blob_cloud(seed=4)
+    cfg = AnalysisConfig(m=4)
+    once = analyse_cloud(x, y, d, a, cfg)
+    assert once.analysed is None  # every spot recorded once: every point read
+    # the blob's A-scans recorded again 1 cm beside the first, with other picks
+    blob = slice(-300, None)
+    rx, ry = x[blob] + 0.01, y[blob]
+    rd, ra = d[blob] + 0.05, a[blob] * 2.0
+    twice = analyse_cloud(np.r_[x, rx], np.r_[y, ry], np.r_[d, rd], np.r_[a, ra], cfg)
+    np.testing.assert_array_equal(twice.analysed, np.r_[np.ones(x.size, bool), np.zeros(300, bool)])
+    np.testing.assert_array_equal(twice.signature, once.signature)
+    np.testing.assert_array_equal(twice.scalars, once.scalars)
+    assert twice.roi.n_points == x.size + 300
+    np.testing.assert_array_equal(
+        twice.roi.point_mask, np.r_[once.roi.point_mask, np.zeros(300, bool)]
+    )
+    assert twice.roi.box == once.roi.box
+    # with revisit_radius_m=None every point is read
+    every = analyse_cloud(
+        np.r_[x, rx], np.r_[y, ry], np.r_[d, rd], np.r_[a, ra], replace(cfg, revisit_radius_m=None)
+    )
+    assert every.analysed is None
+    assert not np.array_equal(every.signature, once.signature)
+    with pytest.raises(ValueError, match="revisit_radius_m"):
+        AnalysisConfig(revisit_radius_m=0.0)
 
 
 def test_focus_input_widens_the_roi_plan_box_by_the_reach() -> None:
