@@ -113,14 +113,13 @@ class AnalysisConfig:
         A-scan within this of an A-scan kept before it (half the 0.05 m trace spacing of the
         classifier's surveys) are left out, as the classifier learnt from surveys that cover
         their ground once; a survey recorded more densely is read at about that spacing
-        (half its own spacing keeps every trace). The classifier's training clouds
-        lose nothing (84 of its plan checked), the environment's lawnmower next to nothing
-        (6 of 2,000 held-out episodes changed); an adaptive cart, which drives back over
-        recorded ground, loses its second coverage, about a tenth of its A-scans. None reads
-        every point. On the 2,000 held-out scenes of ``scancloud
-        evaluate`` it raised the shipped adaptive cart from 86.4 % to 87.3 % and its
-        frontier base from 87.0 % to 87.5 % (the lawnmower 87.1 % to 87.2 %;
-        ``docs/adaptive.md``).
+        (half its own spacing keeps every trace). None reads every point. The classifier's
+        training clouds lose nothing (84 of its plan checked) and the environment's
+        lawnmower next to nothing (6 of 2,000 held-out episodes changed); an adaptive cart,
+        which drives back over recorded ground, loses its second coverage, about a tenth of
+        its A-scans. On the 2,000 held-out scenes of ``scancloud evaluate`` it raised the
+        shipped adaptive cart from 86.4 % to 87.3 % and its frontier base from 87.0 % to
+        87.5 % (the lawnmower 87.1 % to 87.2 %; ``docs/adaptive.md``, "First coverage").
     """
 
     roi: RoiConfig = field(default_factory=RoiConfig)
