@@ -188,8 +188,9 @@ def main(console: Console, quick: bool = False) -> dict:
     print_machine(console, info, f"bench analysis ({'quick' if quick else 'full'})")
     settings = RoiWorkerSettings()
     classifier, config, which = classifier_for_timing(settings)
-    # read at the survey's own trace spacing, so that every point of the dense cloud is
-    # analysed (the first-coverage pass still runs and is timed)
+    # half the survey's own trace spacing, so that every point of the dense cloud is analysed
+    # (its random subsets lie farther apart than the spacing; the first-coverage pass still
+    # runs and is timed)
     config = dataclasses.replace(config, revisit_radius_m=TRACE_SPACING_M / 2)
     console.print(
         f"classifier: {which}; device {settings.device}, torch threads "

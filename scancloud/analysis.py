@@ -111,9 +111,9 @@ class AnalysisConfig:
         The analysis reads a cloud as the survey that recorded each spot of ground once
         would have made it (:func:`scancloud.coverage.first_coverage`): the points of an
         A-scan within this of an A-scan kept before it (half the 0.05 m trace spacing of the
-        classifier's surveys) are left out, as the classifier learnt from surveys that cover
-        their ground once; a survey recorded more densely is read at about that spacing
-        (half its own spacing keeps every trace). None reads every point. The classifier's
+        classifier's surveys, or half the cloud's own spacing where it was recorded more
+        densely: :func:`scancloud.coverage.revisit_radius`) are left out, as the classifier
+        learnt from surveys that cover their ground once. None reads every point. The classifier's
         training clouds lose nothing (84 of its plan checked) and the environment's
         lawnmower next to nothing (6 of 2,000 held-out episodes changed); an adaptive cart,
         which drives back over recorded ground, loses its second coverage, about a tenth of

@@ -7,8 +7,8 @@ covered twice or more, more densely than any survey the classifier learnt from. 
 reads such a cloud as the survey that recorded each spot once would have made it:
 :func:`first_coverage` keeps the points of the A-scans that were the first to cover their
 ground, and drops those of every later A-scan within a radius of one kept before it: half
-the trace spacing of the surveys the classifier learnt from (0.05 m), so a survey recorded
-more densely than that is read at about that spacing too.
+the trace spacing of the surveys the classifier learnt from (0.05 m), or half the cloud's
+own spacing where it was recorded more densely.
 
 A-scans are told apart by their position (every point of an A-scan carries its antenna
 position), so A-scans recorded at exactly one position count as one and keep all their
@@ -24,6 +24,37 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 
+def revisit_radius(xy: np.ndarray, radius_m: float) -> float:
+    """The radius within which an A-scan re-covers an earlier one's ground, m.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray
+        float (k, 2), the A-scans' positions in acquisition order, m.
+    radius_m : float
+        The largest radius (half the nominal trace spacing), m.
+
+    Returns
+    -------
+    float
+        ``min(radius_m, s / 2)`` with ``s`` the median distance between consecutive A-scans:
+        a survey recorded more densely than the nominal spacing (the simulator's 2 cm, a
+        field recording's 1-2 cm) keeps its consecutive traces, which cover neighbouring
+        ground. (Where few of its A-scans hold points, consecutive ones lie farther apart
+        and the radius stays at ``radius_m``.)
+
+    Examples
+    --------
+    >>> xy = np.array([[0.0, 0.0], [0.01, 0.0], [0.02, 0.0], [0.03, 0.0]])
+    >>> round(revisit_radius(xy, 0.025), 9)
+    0.005
+    """
+    if xy.shape[0] < 2:
+        return float(radius_m)
+    steps = np.hypot(*np.diff(xy, axis=0).T)
+    return float(min(radius_m, 0.5 * np.median(steps)))
+
+
 def first_coverage(x: npt.ArrayLike, y: npt.ArrayLike, radius_m: float) -> npt.NDArray[np.bool_]:
     """The points of the A-scans that first covered their ground.
 
@@ -33,8 +64,8 @@ def first_coverage(x: npt.ArrayLike, y: npt.ArrayLike, radius_m: float) -> npt.N
         The points' antenna positions, m, in acquisition order; the points of one A-scan
         share its position exactly.
     radius_m : float
-        Half the trace spacing of the surveys the cloud is to be read as, m (> 0): a survey
-        recorded more densely is thinned to about twice this spacing.
+        Half the nominal trace spacing, m (> 0); a cloud sampled more densely uses half its
+        own spacing (:func:`revisit_radius`).
 
     Returns
     -------
@@ -72,7 +103,7 @@ def first_coverage(x: npt.ArrayLike, y: npt.ArrayLike, radius_m: float) -> npt.N
     rank[order] = np.arange(order.size)
     xy = np.stack([positions.real, positions.imag], axis=1)[order]
     tree = cKDTree(xy, balanced_tree=False, compact_nodes=False)  # builds in half the time
-    pairs = tree.query_pairs(radius_m, output_type="ndarray")
+    pairs = tree.query_pairs(revisit_radius(xy, radius_m), output_type="ndarray")
     keep = np.ones(xy.shape[0], bool)
     if pairs.size:
         # by the later A-scan, so an earlier one's fate is settled before it is read

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scancloud.coverage import first_coverage
+from scancloud.coverage import first_coverage, revisit_radius
 
 
 def lawnmower_positions(nx: int = 21, ny: int = 5) -> tuple[np.ndarray, np.ndarray]:
@@ -52,22 +52,21 @@ def test_the_greedy_pass_keeps_an_a_scan_near_a_dropped_one_only() -> None:
     assert first_coverage(x, y, 0.025).tolist() == [True, False, True, True, True, True, True]
 
 
-def test_a_densely_sampled_line_is_read_at_twice_the_radius() -> None:
-    # a field recording at 1 cm: within 2.5 cm of a kept trace is the same ground
+def test_a_densely_sampled_line_keeps_its_consecutive_traces() -> None:
+    # a field recording at 1 cm: the radius shrinks to half its spacing
     x = np.arange(200) * 0.01
     y = np.zeros(200)
-    keep = first_coverage(x, y, 0.025)
-    np.testing.assert_array_equal(np.flatnonzero(keep), np.arange(0, 200, 3))
-    # with half its own spacing as the radius every trace is kept, and a second pass 2 mm
-    # to the side is dropped
-    assert first_coverage(x, y, 0.005).all()
-    keep = first_coverage(np.r_[x, x[::-1]], np.r_[y, y + 0.002], 0.005)
+    assert revisit_radius(np.stack([x, y], 1), 0.025) == pytest.approx(0.005)
+    assert first_coverage(x, y, 0.025).all()
+    # driven back along itself 2 mm to the side, the second pass is dropped
+    keep = first_coverage(np.r_[x, x[::-1]], np.r_[y, y + 0.002], 0.025)
     np.testing.assert_array_equal(keep, np.r_[np.ones(200, bool), np.zeros(200, bool)])
 
 
 def test_tiny_clouds_and_bad_input() -> None:
     assert first_coverage([], [], 0.025).shape == (0,)
     assert first_coverage([0.3], [0.2], 0.025).tolist() == [True]
+    assert revisit_radius(np.zeros((1, 2)), 0.025) == 0.025
     with pytest.raises(ValueError, match="one shape"):
         first_coverage([0.0, 1.0], [0.0], 0.025)
     with pytest.raises(ValueError, match="radius_m must be > 0"):
