@@ -5,6 +5,12 @@ on; this command draws whole new plans (other data seeds, the checkpoint's own d
 and analysis), scores the checkpoint on every cloud of them and puts each medium's
 full-coverage accuracy, with its binomial standard error, beside the split's figure. The two
 estimate the same quantity, so their difference says how far the split's figure can be taken.
+
+``--paired-stacks K`` surveys every scene of the plan a second time at ``K`` stacks (the same
+scene, path and noise draws, the noise ``sqrt(K)`` times weaker: ``DataConfig.stacks``) and
+scores the checkpoint on both: on the objects the plan's survey detected, the difference is
+what a stronger signal would give the classifier on the same objects, and on the objects each
+survey detects it is what the accuracy of a survey of that signal-to-noise ratio is.
 """
 
 from __future__ import annotations
@@ -22,9 +28,9 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from cli.train_classifier import _advance, _pct, stacks_table
+from cli.train_classifier import _advance, _pct, points_table, stacks_table
 from scancloud.analysis import analysis_config
-from scancloud.classifier import load_checkpoint
+from scancloud.classifier import Classifier, load_checkpoint
 from scancloud.classifier_training import Evaluation, evaluate, stack_figures, standard_error
 from scancloud.labels import SHAPES
 from scancloud.shape_data import DataConfig, Dataset, make_dataset
@@ -56,14 +62,18 @@ def fresh_configs(
     per_cell: int,
     seeds: tuple[int, ...],
     max_stacks: int | None = None,
+    media: tuple[str, ...] | None = None,
+    full_coverage: bool = False,
 ) -> list[DataConfig]:
     """One :class:`DataConfig` per seed: the checkpoint's data settings and analysis, ``m``
-    (and ``max_stacks`` instead of the checkpoint's when given).
+    (and ``max_stacks`` instead of the checkpoint's when given); ``media`` keeps only those
+    of the checkpoint's media, ``full_coverage`` surveys every scene by the whole lawnmower.
 
     Raises
     ------
     CheckError
-        When a seed is one the checkpoint's training data were drawn with.
+        When a seed is one the checkpoint's training data were drawn with, or a medium is not
+        one of the checkpoint's.
     """
     trained = {int(s) for s in extra.get("data_seeds", [])}
     if not trained and isinstance(extra.get("data"), dict) and "seed" in extra["data"]:
@@ -83,6 +93,15 @@ def fresh_configs(
         kept["shapes"] = tuple(names[str(s)] for s in kept["shapes"])
     if max_stacks is not None:
         kept["max_stacks"] = max_stacks
+    if media:
+        known = tuple(kept.get("media", DataConfig().media))
+        if unknown := [name for name in media if name not in known]:
+            raise CheckError(
+                f"medium {', '.join(unknown)} is not one the checkpoint learnt ({', '.join(known)})"
+            )
+        kept["media"] = tuple(media)
+    if full_coverage:
+        kept.update(partial_share=0.0, block_share=0.0, frontier_share=0.0)
     analysis = analysis_config(extra, m)
     return [
         DataConfig(**kept, per_cell=per_cell, ms=(m,), seed=s, analysis=analysis) for s in seeds
@@ -106,6 +125,78 @@ def medium_figures(ev: Evaluation, split: dict[str, float]) -> list[dict]:
     return rows
 
 
+def _full_count(ev: Evaluation, medium: str) -> int:
+    return sum(ev.count_full_by_points.get(medium, {}).values())
+
+
+def paired_figures(clf: Classifier, base: Dataset, paired: Dataset, m: int) -> list[dict]:
+    """Per medium, the checkpoint on the same scenes surveyed twice (full coverage).
+
+    Parameters
+    ----------
+    clf : Classifier
+        The checkpoint scored.
+    base : Dataset
+        The plan as drawn.
+    paired : Dataset
+        The same plan surveyed at another stack count (``DataConfig.stacks``).
+    m : int
+        Grid side of the signatures scored.
+
+    Returns
+    -------
+    list of dict
+        ``medium``; ``accuracy`` and ``n`` of the plan's survey; ``accuracy_same_objects``:
+        the paired survey on the clouds the plan's survey scores (its detected objects and
+        the clouds without one); ``accuracy_own`` and ``n_own``: the paired survey on the
+        objects it detects itself; ``detection`` and ``detection_paired``: the rates of both.
+
+    Raises
+    ------
+    CheckError
+        When the two do not hold the same scenes.
+    """
+    same_scenes = np.array_equal(base.shape, paired.shape) and np.array_equal(
+        base.depth_true, paired.depth_true, equal_nan=True
+    )
+    if not same_scenes or not np.array_equal(base.partial, paired.partial):
+        raise CheckError("the paired survey does not hold the plan's scenes")
+    idx = np.arange(len(base))
+    one = evaluate(clf, base, idx, m)
+    same = evaluate(clf, dataclasses.replace(paired, detected=base.detected), idx, m)
+    own = evaluate(clf, paired, idx, m)
+    return [
+        {
+            "medium": name,
+            "accuracy": one.accuracy_full_by_medium[name],
+            "n": _full_count(one, name),
+            "accuracy_same_objects": same.accuracy_full_by_medium[name],
+            "accuracy_own": own.accuracy_full_by_medium[name],
+            "n_own": _full_count(own, name),
+            "detection": one.detection_by_medium[name],
+            "detection_paired": own.detection_by_medium[name],
+        }
+        for name in base.media
+    ]
+
+
+def paired_table(paired: list[dict], stacks: int) -> list[str]:
+    """The rows of :func:`paired_figures` as a Markdown table."""
+    lines = [
+        f"| medium | plan's survey: accuracy (clouds) | {stacks} stacks, the same objects | "
+        f"{stacks} stacks, the objects it detects (clouds) | detection rate | "
+        f"detection rate at {stacks} stacks |",
+        "|---" * 6 + "|",
+    ]
+    for r in paired:
+        lines.append(
+            f"| {r['medium']} | {_pct(r['accuracy'])} ({r['n']}) | "
+            f"{_pct(r['accuracy_same_objects'])} | {_pct(r['accuracy_own'])} ({r['n_own']}) | "
+            f"{_pct(r['detection'])} | {_pct(r['detection_paired'])} |"
+        )
+    return lines
+
+
 def report_markdown(
     command: str,
     checkpoint: Path,
@@ -114,8 +205,10 @@ def report_markdown(
     ev: Evaluation,
     n: int,
     by_stacks: list[dict],
+    paired: list[dict] | None = None,
+    paired_stacks: int | None = None,
 ) -> str:
-    """The check's Markdown report."""
+    """The check's Markdown report (with the paired survey's table when given)."""
     lines = [
         "# Classifier on fresh scenes",
         "",
@@ -132,9 +225,21 @@ def report_markdown(
             f"| {r['medium']} | {_pct(r['accuracy'])} | {r['n']} | "
             f"{_pct(r['standard_error'])} | {_pct(r['split_accuracy'])} |"
         )
+    media = [r["medium"] for r in rows]
+    lines += ["", "By the points in the cloud (full coverage, clouds in brackets):", ""]
+    lines += points_table(ev, media, bound=True)
     if len(by_stacks) > 1:
         lines += ["", "By the stack count of the survey (full coverage):", ""]
-        lines += stacks_table(by_stacks, [r["medium"] for r in rows])
+        lines += stacks_table(by_stacks, media)
+    if paired and paired_stacks:
+        lines += [
+            "",
+            f"The same scenes surveyed again at {paired_stacks} stacks (the same paths and "
+            f"noise draws, the noise {paired_stacks**0.5:.2g} times weaker, each trace picked "
+            "against its stacked threshold), full coverage:",
+            "",
+            *paired_table(paired, paired_stacks),
+        ]
     lines += [
         "",
         f"All media: full coverage {_pct(ev.accuracy_full)}, partial coverage "
@@ -158,13 +263,21 @@ def run_check(
     workers: int,
     command: str,
     max_stacks: int | None = None,
+    media: tuple[str, ...] | None = None,
+    full_coverage: bool = False,
+    paired_stacks: int | None = None,
 ) -> list[dict]:
     """Simulate the fresh plans, score the checkpoint, print and write the report (and .json).
+
+    ``media`` and ``full_coverage`` narrow the plans (:func:`fresh_configs`);
+    ``paired_stacks`` surveys each of their scenes again at that stack count
+    (:func:`paired_figures`).
 
     Raises
     ------
     CheckError
-        When the checkpoint cannot be read or a seed is one it trained on.
+        When the checkpoint cannot be read, a seed is one it trained on or a medium one it
+        did not learn.
     """
     started = time.perf_counter()
     try:
@@ -172,14 +285,8 @@ def run_check(
     except ValueError as exc:
         raise CheckError(str(exc)) from None
     m = clf.config.m
-    cfgs = fresh_configs(extra, m, per_cell, seeds, max_stacks)
-    parts = []
-    for cfg in cfgs:
-        total = per_cell * len(cfg.media) * len(cfg.shapes)
-        with Progress(console=console) as bar:
-            task = bar.add_task(f"simulating clouds, seed {cfg.seed}", total=total)
-            parts.append(make_dataset(cfg, workers, functools.partial(_advance, bar, task)))
-    data = Dataset.concat(parts)
+    cfgs = fresh_configs(extra, m, per_cell, seeds, max_stacks, media, full_coverage)
+    data = _simulate(console, cfgs, workers, "")
     idx = np.arange(len(data))
     ev = evaluate(clf, data, idx, m)
     split = (extra.get("evaluation") or {}).get("accuracy_full_by_medium", {})
@@ -202,18 +309,47 @@ def run_check(
             f"{r['stacks']} stacks: full coverage {_pct(r['accuracy'])} of {r['n']} "
             f"(standard error {_pct(r['standard_error'])})"
         )
+    paired = None
+    if paired_stacks is not None:
+        again = [dataclasses.replace(cfg, stacks=paired_stacks) for cfg in cfgs]
+        paired = paired_figures(
+            clf, data, _simulate(console, again, workers, f" at {paired_stacks} stacks"), m
+        )
+        for r in paired:
+            console.print(
+                f"{r['medium']}: {_pct(r['accuracy'])} of {r['n']}; at {paired_stacks} stacks "
+                f"{_pct(r['accuracy_same_objects'])} on the same objects, "
+                f"{_pct(r['accuracy_own'])} of the {r['n_own']} it detects"
+            )
     console.print(
         f"full coverage {_pct(ev.accuracy_full)}, partial {_pct(ev.accuracy_partial)}, material "
         f"{_pct(ev.material_accuracy)} ({(time.perf_counter() - started) / 60:.1f} min)"
     )
     report.parent.mkdir(parents=True, exist_ok=True)
-    report.write_text(report_markdown(command, checkpoint, extra, rows, ev, len(data), by_stacks))
+    report.write_text(
+        report_markdown(
+            command, checkpoint, extra, rows, ev, len(data), by_stacks, paired, paired_stacks
+        )
+    )
     figures = {
         "command": command,
         "media": rows,
         "stacks": by_stacks,
+        "paired_stacks": paired_stacks,
+        "paired": paired,
         "evaluation": dataclasses.asdict(ev),
     }
     report.with_suffix(".json").write_text(json.dumps(figures, indent=1))
     console.print(f"report -> {report}")
     return rows
+
+
+def _simulate(console: Console, cfgs: list[DataConfig], workers: int, what: str) -> Dataset:
+    """Every plan of ``cfgs`` simulated and joined, with a progress bar each."""
+    parts = []
+    for cfg in cfgs:
+        total = cfg.per_cell * len(cfg.media) * len(cfg.shapes)
+        with Progress(console=console) as bar:
+            task = bar.add_task(f"simulating clouds, seed {cfg.seed}{what}", total=total)
+            parts.append(make_dataset(cfg, workers, functools.partial(_advance, bar, task)))
+    return Dataset.concat(parts)

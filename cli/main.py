@@ -574,6 +574,21 @@ def check_classifier(
             help="survey each scene with 1 to this many stacks (default: the checkpoint's data)",
         ),
     ] = None,
+    media: Annotated[
+        str | None,
+        typer.Option(help="only these of the checkpoint's media, comma separated"),
+    ] = None,
+    full_coverage: Annotated[
+        bool, typer.Option(help="survey every scene by the whole lawnmower (no partial paths)")
+    ] = False,
+    paired_stacks: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            max=65535,
+            help="survey each scene again at this many stacks and score both surveys",
+        ),
+    ] = None,
 ) -> None:
     """Score a classifier on scenes of data seeds it never saw, beside its held-out split."""
     from cli.check_classifier import CheckError, run_check
@@ -586,12 +601,31 @@ def check_classifier(
         ) from None
     if not seeds:
         raise typer.BadParameter("give at least one seed", param_hint="--data-seeds")
+    names = tuple(_split(media)) if media is not None else None
+    if names is not None and not names:
+        raise typer.BadParameter("give at least one medium", param_hint="--media")
     command = (
         f"scancloud check-classifier --per-cell {per_cell} --data-seeds "
-        f"{','.join(map(str, seeds))}" + (f" --max-stacks {max_stacks}" if max_stacks else "")
+        f"{','.join(map(str, seeds))}"
+        + (f" --max-stacks {max_stacks}" if max_stacks else "")
+        + (f" --media {','.join(names)}" if names else "")
+        + (" --full-coverage" if full_coverage else "")
+        + (f" --paired-stacks {paired_stacks}" if paired_stacks else "")
     )
     try:
-        run_check(console, checkpoint, report, per_cell, seeds, workers, command, max_stacks)
+        run_check(
+            console,
+            checkpoint,
+            report,
+            per_cell,
+            seeds,
+            workers,
+            command,
+            max_stacks,
+            names,
+            full_coverage,
+            paired_stacks,
+        )
     except CheckError as exc:
         console.print(f"[red]{exc}[/red]", soft_wrap=True)
         raise typer.Exit(2) from None

@@ -58,6 +58,29 @@ def stacks_table(by_stacks: Sequence[dict], media: Sequence[str]) -> list[str]:
     return lines
 
 
+def points_table(ev: Evaluation, media: Sequence[str], bound: bool = False) -> list[str]:
+    """Full-coverage accuracy per medium and point band (clouds in brackets), as Markdown.
+
+    ``bound`` adds the accuracy the medium would have if every cloud of the bands above the
+    first were right (the first band's errors alone): how far a better reading of the larger
+    clouds could take it.
+    """
+    bands = [band_name(b) for b in POINT_BANDS]
+    head = [f"{b} points" for b in bands]
+    if bound:
+        head.append(f"bound: every cloud of {POINT_BANDS[1][0]} points or more right")
+    lines = ["| medium | " + " | ".join(head) + " |", "|---" * (len(head) + 1) + "|"]
+    for name in media:
+        acc, count = ev.accuracy_full_by_points[name], ev.count_full_by_points[name]
+        cells = [f"{_pct(acc[b])} ({count[b]})" for b in bands]
+        if bound:
+            n = sum(count.values())
+            wrong = count[bands[0]] * (1.0 - acc[bands[0]]) if count[bands[0]] else 0.0
+            cells.append(_pct(1.0 - wrong / n if n else math.nan))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def report_markdown(
     command: str,
     data_cfg: DataConfig,
@@ -80,7 +103,6 @@ def report_markdown(
     seeds = list(data_seeds or (data_cfg.seed,))
     ev = evals[main_m]
     names = [str(s) for s in SHAPES]
-    band_names = [band_name(b) for b in POINT_BANDS]
     lines = [
         "# Shape and material classifier: held-out report",
         "",
@@ -172,17 +194,7 @@ def report_markdown(
         "",
         "Shape accuracy, full coverage, by the points in the cloud (clouds scored in brackets):",
         "",
-        "| medium | " + " | ".join(f"{b} points" for b in band_names) + " |",
-        "|---" * (len(band_names) + 1) + "|",
-        *(
-            f"| {name} | "
-            + " | ".join(
-                f"{_pct(ev.accuracy_full_by_points[name][b])} ({ev.count_full_by_points[name][b]})"
-                for b in band_names
-            )
-            + " |"
-            for name in data_cfg.media
-        ),
+        *points_table(ev, data_cfg.media),
         "",
         "Confusion (full coverage; rows true, columns predicted):",
         *_matrix(names, ev.confusion),

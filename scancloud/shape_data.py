@@ -83,6 +83,11 @@ class DataConfig:
         from ``1 .. max_stacks`` on all its traces, each picked against the threshold of its
         stacks (:meth:`scancloud.amplitude.AmplitudeConfig.trace_thresholds`). 1 draws
         nothing, so the data of a configuration without it stay what they were.
+    stacks : int or None
+        Every survey at this stack count instead (no count is drawn): the same scenes, paths
+        and noise draws as the plan of one stack, the noise scaled by ``1 / sqrt(stacks)``
+        and each trace picked against its stacked threshold, so two plans that differ only
+        in it survey each scene twice at two signal-to-noise ratios. None: ``max_stacks``.
     ms : tuple of int
         Grid sides of the signatures computed.
     media : tuple of str
@@ -104,6 +109,7 @@ class DataConfig:
     line_spacing_m: float = 0.25
     trace_spacing_m: float = 0.05
     max_stacks: int = 1
+    stacks: int | None = None
     ms: tuple[int, ...] = (3, 4, 5, 8, 11)
     media: tuple[str, ...] = tuple(DEPTH_BY_MEDIUM)
     shapes: tuple[ShapeClass, ...] = SHAPES
@@ -113,6 +119,8 @@ class DataConfig:
     def __post_init__(self) -> None:
         if self.max_stacks < 1:
             raise ValueError(f"max_stacks must be >= 1, got {self.max_stacks}")
+        if self.stacks is not None and self.stacks < 1:
+            raise ValueError(f"stacks must be >= 1 or None, got {self.stacks}")
         shares = (self.partial_share, self.block_share, self.frontier_share)
         if min(shares) < 0 or sum(shares) > 1:
             raise ValueError(
@@ -284,7 +292,10 @@ def make_sample(cfg: DataConfig, index: int, medium: str, shape: ShapeClass) -> 
             partial = True
             lo, hi = cfg.frontier_steps
             path = frontier_path(scene, int(rng.integers(lo, hi + 1)), rng)
-    stacks = 1 if cfg.max_stacks == 1 else int(rng.integers(1, cfg.max_stacks + 1))
+    if cfg.stacks is not None:
+        stacks = cfg.stacks
+    else:
+        stacks = 1 if cfg.max_stacks == 1 else int(rng.integers(1, cfg.max_stacks + 1))
     cloud = survey_cloud(scene, path, rng, stacks=stacks)
     acfg = cfg.analysis.for_medium(scene.medium)
     an = analyse_cloud(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -75,3 +76,45 @@ def test_fresh_plans_keep_the_checkpoint_data_settings_and_analysis() -> None:
     assert stacked.max_stacks == 4
     with pytest.raises(CheckError, match="seed"):
         fresh_configs({"data": {"seed": 4}}, 8, 1, (4,))
+
+
+def test_a_paired_check_scores_the_same_soil_scenes_at_two_stack_counts(tmp_path: Path) -> None:
+    report = tmp_path / "paired.md"
+    args = ["check-classifier", "--per-cell", "1", "--data-seeds", "11", "--workers", "1"]
+    args += ["--media", "peplinski_soil", "--full-coverage", "--paired-stacks", "4"]
+    result = CliRunner().invoke(app, [*args, "--report", str(report)])
+    assert result.exit_code == 0, result.output
+    figures = json.loads(report.with_suffix(".json").read_text())
+    assert figures["command"].endswith(
+        "--data-seeds 11 --media peplinski_soil --full-coverage --paired-stacks 4"
+    )
+    assert [r["medium"] for r in figures["media"]] == ["peplinski_soil"]
+    assert figures["evaluation"]["accuracy_partial"] is None or math.isnan(
+        figures["evaluation"]["accuracy_partial"]
+    )
+    (row,) = figures["paired"]
+    assert figures["paired_stacks"] == 4
+    # the plan's own survey is the medium's row; every cloud of the 7 scenes is full coverage
+    assert row["n"] == figures["media"][0]["n"] and 0 < row["n"] <= 7
+    assert row["accuracy"] == figures["media"][0]["accuracy"]
+    # four stacks halve the noise and the threshold: here they detect all that one stack does
+    assert row["n_own"] >= row["n"] and row["detection_paired"] >= row["detection"]
+    text = report.read_text()
+    assert "The same scenes surveyed again at 4 stacks" in text
+    assert "bound: every cloud of 100 points or more right" in text
+
+
+def test_a_medium_the_checkpoint_did_not_learn_is_refused(tmp_path: Path) -> None:
+    args = ["check-classifier", "--per-cell", "1", "--media", "peplinski_soil,clay"]
+    result = CliRunner().invoke(app, [*args, "--report", str(tmp_path / "r.md")])
+    assert result.exit_code == 2
+    assert "medium clay is not one the checkpoint learnt" in result.output
+    assert not (tmp_path / "r.md").exists()
+
+
+def test_fresh_plans_narrowed_to_media_and_full_coverage() -> None:
+    clf, extra = load_checkpoint(CHECKPOINT)
+    (cfg,) = fresh_configs(extra, clf.config.m, 5, (9,), media=("wet_sand",), full_coverage=True)
+    assert cfg.media == ("wet_sand",)
+    assert (cfg.partial_share, cfg.block_share, cfg.frontier_share) == (0.0, 0.0, 0.0)
+    assert cfg.analysis == analysis_config(extra, clf.config.m)

@@ -245,6 +245,23 @@ def test_one_stack_is_the_default_and_max_stacks_draws_a_count_per_scene(tiny: D
     assert (many.n_points[stacked] != one.n_points[stacked]).any()
 
 
+def test_a_fixed_stack_count_surveys_the_same_scenes_with_weaker_noise() -> None:
+    with pytest.raises(ValueError, match="stacks must be >= 1 or None"):
+        DataConfig(stacks=0)
+    base = dict(per_cell=3, ms=(3,), media=("peplinski_soil",), shapes=(ShapeClass.PIPE,))
+    one = make_dataset(DataConfig(**base), workers=1)
+    four = make_dataset(DataConfig(**base, stacks=4), workers=1)
+    np.testing.assert_array_equal(four.stacks, 4)
+    for name in ("shape", "material", "partial", "depth_true", "azimuth_true"):
+        np.testing.assert_array_equal(getattr(four, name), getattr(one, name))
+    # half the noise against half the threshold: the weaker tails of the echoes are picked too
+    assert four.n_points.sum() > one.n_points.sum()
+    # stacks overrides max_stacks: nothing is drawn, so the scenes are still the same
+    drawn = make_dataset(DataConfig(**base, stacks=4, max_stacks=8), workers=1)
+    np.testing.assert_array_equal(drawn.stacks, 4)
+    np.testing.assert_array_equal(drawn.n_points, four.n_points)
+
+
 def test_a_file_saved_without_stacks_loads_with_none_and_joins_without(
     tiny: Dataset, tmp_path: Path
 ) -> None:
