@@ -26,6 +26,7 @@ from scancloud.analysis import AnalysisConfig, analyse_cloud, described_signatur
 from scancloud.clouds import ScanCloud, block_path, partial_path, survey_cloud
 from scancloud.labels import MATERIALS, SHAPES
 from scancloud.medium import DEFAULT_MEDIA
+from scancloud.parallel import single_threaded
 from scancloud.scene import Box, BuriedObject, Pipe, Scene, ShapeClass, Sphere, object_plan_box
 from scancloud.shapes import SceneDistribution, random_scene
 from scancloud.trajectory import lawnmower
@@ -373,7 +374,7 @@ def make_dataset(
             if progress:
                 progress(len(out))
     else:
-        with ProcessPoolExecutor(workers) as pool:
+        with ProcessPoolExecutor(workers, initializer=single_threaded) as pool:
             for s in pool.map(_sample_star, jobs, chunksize=4):
                 out.append(s)
                 if progress:

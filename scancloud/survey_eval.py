@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from scancloud.env import EnvConfig, SurveyEnv, is_test_seed
+from scancloud.parallel import single_threaded
 from scancloud.survey_policies import (
     ActorPolicy,
     FrontierPolicy,
@@ -242,9 +243,9 @@ def held_out_policies(
 
 
 def _start_worker(setup: PolicySetup) -> None:
-    import torch
+    import torch  # noqa: F401  (loaded first, so that its threads are limited too)
 
-    torch.set_num_threads(1)
+    single_threaded()
     _WORKER["setup"] = setup()
 
 

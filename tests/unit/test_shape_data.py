@@ -188,6 +188,15 @@ def test_make_dataset_progress_and_seed() -> None:
     )
 
 
+def test_two_workers_make_the_plan_one_makes(tiny: Dataset) -> None:
+    pooled = make_dataset(TINY, workers=2)
+    for name in ("shape", "material", "n_points", "detected", "stacks"):
+        np.testing.assert_array_equal(getattr(pooled, name), getattr(tiny, name))
+    # the workers' BLAS runs on one thread: sums may round differently, nothing more
+    np.testing.assert_allclose(pooled.signatures[8], tiny.signatures[8], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(pooled.scalars, tiny.scalars, rtol=1e-5, atol=1e-6)
+
+
 def test_dataset_save_load_round_trip(tiny: Dataset, tmp_path: Path) -> None:
     path = tmp_path / "tiny.npz"
     tiny.save(str(path))
