@@ -27,6 +27,7 @@ def benchmarks() -> dict[str, Bench]:
     """
     from bench import (
         analysis,
+        clouds,
         ddpg_pendulum,
         ingest,
         policy,
@@ -43,6 +44,7 @@ def benchmarks() -> dict[str, Bench]:
         "raw-layout": raw_layout.main,
         "sim": sim.main,
         "analysis": analysis.main,
+        "clouds": clouds.main,
         "ddpg-pendulum": ddpg_pendulum.main,
         "train": train.main,
         "policy": policy.main,

@@ -745,8 +745,8 @@ def bench(
     which: Annotated[
         str,
         typer.Argument(
-            help="ingest | query | raw-layout | sim | analysis | ddpg-pendulum | train | policy"
-            " | soak | all"
+            help="ingest | query | raw-layout | sim | analysis | clouds | ddpg-pendulum | train"
+            " | policy | soak | all"
         ),
     ] = "all",
     quick: Annotated[bool, typer.Option("--quick", help="smaller sizes (for CI)")] = False,

@@ -349,6 +349,7 @@ def make_dataset(
     cfg: DataConfig,
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
+    one_thread_each: bool = True,
 ) -> Dataset:
     """Draw, survey and analyse every sample of the plan (``workers`` processes).
 
@@ -360,6 +361,10 @@ def make_dataset(
         Processes (1 runs in this one).
     progress : callable, optional
         Called with the number of samples finished, after each.
+    one_thread_each : bool
+        Run each worker's native libraries on one thread
+        (:func:`scancloud.parallel.single_threaded`); False keeps their default threads, a
+        thread per core in every worker (``scancloud bench clouds``'s baseline).
 
     Returns
     -------
@@ -374,7 +379,8 @@ def make_dataset(
             if progress:
                 progress(len(out))
     else:
-        with ProcessPoolExecutor(workers, initializer=single_threaded) as pool:
+        initializer = single_threaded if one_thread_each else None
+        with ProcessPoolExecutor(workers, initializer=initializer) as pool:
             for s in pool.map(_sample_star, jobs, chunksize=4):
                 out.append(s)
                 if progress:
