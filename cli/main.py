@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -434,6 +434,11 @@ def validate_sim(
     raise typer.Exit(0 if ok else 1)
 
 
+def _stack_count(help_text: str) -> Any:
+    """A stack-count option: 1 to 65,535 shots a trace (the frame's ``uint16`` field)."""
+    return typer.Option(min=1, max=65535, help=help_text)
+
+
 @app.command("train-classifier")
 def train_classifier(
     per_cell: Annotated[int, typer.Option(help="scenes per (medium, shape)")] = 400,
@@ -492,11 +497,7 @@ def train_classifier(
     ] = 0.0,
     max_stacks: Annotated[
         int,
-        typer.Option(
-            min=1,
-            max=65535,
-            help="survey each scene with a stack count drawn from 1 to this (1: one stack)",
-        ),
+        _stack_count("survey each scene with a stack count drawn from 1 to this (1: one stack)"),
     ] = 1,
 ) -> None:
     """Simulate labelled ScanClouds, train the classifier per grid side, report, save."""
@@ -568,10 +569,8 @@ def check_classifier(
     ),
     max_stacks: Annotated[
         int | None,
-        typer.Option(
-            min=1,
-            max=65535,
-            help="survey each scene with 1 to this many stacks (default: the checkpoint's data)",
+        _stack_count(
+            "survey each scene with 1 to this many stacks (default: the checkpoint's data)"
         ),
     ] = None,
     media: Annotated[
@@ -583,11 +582,7 @@ def check_classifier(
     ] = False,
     paired_stacks: Annotated[
         int | None,
-        typer.Option(
-            min=1,
-            max=65535,
-            help="survey each scene again at this many stacks and score both surveys",
-        ),
+        _stack_count("survey each scene again at this many stacks and score both surveys"),
     ] = None,
 ) -> None:
     """Score a classifier on scenes of data seeds it never saw, beside its held-out split."""

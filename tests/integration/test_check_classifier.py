@@ -56,11 +56,20 @@ def test_a_check_with_stacks_reports_each_stack_count(tmp_path: Path) -> None:
     assert "By the stack count of the survey" in report.read_text()
 
 
-def test_a_seed_of_the_training_data_is_refused_with_its_reason(tmp_path: Path) -> None:
-    args = ["check-classifier", "--per-cell", "1", "--data-seeds", "3,2"]
+@pytest.mark.parametrize(
+    ("option", "value", "reason"),
+    [
+        ("--data-seeds", "3,2", "data seed(s) 2 drew the checkpoint's training data (seeds 1, 2)"),
+        ("--media", "peplinski_soil,clay", "medium clay is not one the checkpoint learnt"),
+    ],
+)
+def test_a_check_that_cannot_run_is_refused_with_its_reason(
+    tmp_path: Path, option: str, value: str, reason: str
+) -> None:
+    args = ["check-classifier", "--per-cell", "1", option, value]
     result = CliRunner().invoke(app, [*args, "--report", str(tmp_path / "r.md")])
     assert result.exit_code == 2
-    assert "data seed(s) 2 drew the checkpoint's training data (seeds 1, 2)" in result.output
+    assert reason in result.output
     assert not (tmp_path / "r.md").exists()
 
 
@@ -102,14 +111,6 @@ def test_a_paired_check_scores_the_same_soil_scenes_at_two_stack_counts(tmp_path
     text = report.read_text()
     assert "The same scenes surveyed again at 4 stacks" in text
     assert "bound: every cloud of 100 points or more right" in text
-
-
-def test_a_medium_the_checkpoint_did_not_learn_is_refused(tmp_path: Path) -> None:
-    args = ["check-classifier", "--per-cell", "1", "--media", "peplinski_soil,clay"]
-    result = CliRunner().invoke(app, [*args, "--report", str(tmp_path / "r.md")])
-    assert result.exit_code == 2
-    assert "medium clay is not one the checkpoint learnt" in result.output
-    assert not (tmp_path / "r.md").exists()
 
 
 def test_fresh_plans_narrowed_to_media_and_full_coverage() -> None:
