@@ -108,11 +108,16 @@ def fresh_configs(
     ]
 
 
+def _full_count(ev: Evaluation, medium: str) -> int:
+    """The full-coverage clouds of ``medium`` that ``ev`` scored."""
+    return sum(ev.count_full_by_points.get(medium, {}).values())
+
+
 def medium_figures(ev: Evaluation, split: dict[str, float]) -> list[dict]:
     """Per medium: full-coverage accuracy, its count and standard error, beside ``split``."""
     rows = []
     for name, p in ev.accuracy_full_by_medium.items():
-        n = sum(ev.count_full_by_points.get(name, {}).values())
+        n = _full_count(ev, name)
         rows.append(
             {
                 "medium": name,
@@ -123,10 +128,6 @@ def medium_figures(ev: Evaluation, split: dict[str, float]) -> list[dict]:
             }
         )
     return rows
-
-
-def _full_count(ev: Evaluation, medium: str) -> int:
-    return sum(ev.count_full_by_points.get(medium, {}).values())
 
 
 def paired_figures(clf: Classifier, base: Dataset, paired: Dataset, m: int) -> list[dict]:
